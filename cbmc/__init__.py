@@ -1,0 +1,43 @@
+"""cbmc: constraint-based motion control with motion-phase bounds learned from demonstrations.
+
+The core (this package's controller, tasks and QP) follows paper 002 Sec. III-B / IV-C; see
+docs/controller.md.
+"""
+
+from cbmc.constraints import TaskConstraint, VelocityLimits
+from cbmc.controller import DEFAULT_MU, ControllerStatus, Observation, PhaseController
+from cbmc.errors import CbmcError, ConfigurationError, SolverUnavailableError
+from cbmc.kinematics import KinematicModel, KinematicState, Pose
+from cbmc.qp.backends import available_solvers
+from cbmc.tasks import (
+    PAPER_CUP_HEIGHT_M,
+    AxisComponent,
+    PointFeature,
+    PouringTasks,
+    RelativePosition,
+    TaskFunction,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "DEFAULT_MU",
+    "PAPER_CUP_HEIGHT_M",
+    "AxisComponent",
+    "CbmcError",
+    "ConfigurationError",
+    "ControllerStatus",
+    "KinematicModel",
+    "KinematicState",
+    "Observation",
+    "PhaseController",
+    "PointFeature",
+    "Pose",
+    "PouringTasks",
+    "RelativePosition",
+    "SolverUnavailableError",
+    "TaskConstraint",
+    "TaskFunction",
+    "VelocityLimits",
+    "available_solvers",
+]

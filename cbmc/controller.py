@@ -1,0 +1,310 @@
+"""The phase controller c_dot = f(o) of paper 002 eq. 1, built on the slack QP (eqs. 2-7).
+
+Typical use, in your own loop::
+
+    controller = PhaseController(model, constraints, limits, solver="osqp")
+    while running:
+        c_dot, status = controller.compute(Observation(q, {"maker": maker_pose}))
+        send(c_dot)   # zero (a safe stop) whenever status is not OK
+
+``compute`` never raises: a NaN/inf observation, a missing frame, an infeasible hard set or
+a solver failure returns a zero command and a ``ControllerStatus`` saying why (each kind is
+logged once per controller). Mistakes in the set-up itself raise ``ConfigurationError`` at
+construction.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from cbmc.constraints import TaskConstraint, VelocityLimits, check_bounds
+from cbmc.errors import ConfigurationError
+from cbmc.kinematics import KinematicModel, KinematicState, Pose
+from cbmc.qp.backends import QPBackend, SolveOutcome, make_backend
+from cbmc.qp.slack_qp import INF, SlackQP
+from cbmc.task_stack import TaskStack
+
+logger = logging.getLogger(__name__)
+
+DEFAULT_MU = 0.001
+"""mu of paper 002 eq. 19: the weight of every controllable (and added to each task weight)."""
+
+
+def _all_finite(vector: np.ndarray) -> bool:
+    """True iff no entry is NaN or +-inf (one dot product: cheaper than isfinite().all();
+    an overflow of the squares, at |x| > 1e154, also counts as not finite)."""
+    return math.isfinite(vector @ vector)
+
+
+def _finite(bounds: np.ndarray) -> np.ndarray:
+    """Infinite bounds as the QP's INF (solvers take +-1e30 as "none")."""
+    return np.clip(bounds, -INF, INF)
+
+
+class ControllerStatus(enum.Enum):
+    OK = "ok"
+    INVALID_OBSERVATION = "invalid observation"
+    INFEASIBLE = "infeasible hard constraints"
+    SOLVER_FAILED = "solver failed"
+
+    @property
+    def ok(self) -> bool:
+        return self is ControllerStatus.OK
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the controller observes in one cycle.
+
+    ``q``: configuration of the driven model (joint angles [rad] of an arm, or position and
+    quaternion of a floating object). ``frames``: world poses of uncontrolled frames that
+    tasks refer to, e.g. ``{"maker": Pose(R, p)}``.
+    """
+
+    q: np.ndarray
+    frames: Mapping[str, Pose] = field(default_factory=dict)
+
+
+class PhaseController:
+    """One motion phase: task constraints + velocity limits -> c_dot, once per cycle.
+
+    Parameters
+    ----------
+    model: the driven kinematic model (``cbmc.kinematics.KinematicModel``).
+    constraints: the phase's task constraints (p rows in total).
+    limits: the phase's velocity limits on a frame (hard rows), or None.
+    solver: QP backend name (``osqp``, ``daqp``, ``proxqp``, ``qpsolvers:<name>``).
+    dt: control period [s]; joint position limits are kept for one period ahead.
+    mu: controllable weight of eq. 19.
+    solver_options: passed to the backend (e.g. OSQP settings).
+    """
+
+    def __init__(
+        self,
+        model: KinematicModel,
+        constraints: Sequence[TaskConstraint],
+        limits: VelocityLimits | None = None,
+        solver: str = "osqp",
+        dt: float = 0.001,
+        mu: float = DEFAULT_MU,
+        solver_options: Mapping[str, Any] | None = None,
+        name: str = "",
+    ) -> None:
+        if not constraints:
+            raise ConfigurationError("a phase needs at least one task constraint")
+        if not (math.isfinite(dt) and dt > 0):
+            raise ConfigurationError(f"dt must be a positive period [s], got {dt}")
+        if not (math.isfinite(mu) and mu > 0):
+            raise ConfigurationError(f"mu must be finite and > 0 (paper: 0.001), got {mu}")
+        self.model = model
+        self.constraints = tuple(constraints)
+        self.limits = limits
+        self.dt = float(dt)
+        self.mu = float(mu)
+        self.name = name
+        m = model.nv
+        self._stack = TaskStack([c.task for c in self.constraints])
+        p = self._stack.size
+        self._check_frames(model)
+
+        self._g_lower = _finite(np.concatenate([c.lower_array for c in self.constraints]))
+        self._g_upper = _finite(np.concatenate([c.upper_array for c in self.constraints]))
+        self._gain = np.concatenate([np.full(c.dim, c.gain) for c in self.constraints])
+        task_weights = np.concatenate([np.full(c.dim, c.weight) for c in self.constraints])
+        weights = np.concatenate([np.full(m, self.mu), task_weights + self.mu])  # eq. 19
+
+        hard_rows = limits.finite_rows if limits is not None else np.zeros(0, int)
+        self._hard_rows = hard_rows
+        self.qp = SlackQP(m, p, hard_rows.size, weights)
+        if limits is not None:
+            self.qp.hard_lower[:] = _finite(limits.lower_array[hard_rows])
+            self.qp.hard_upper[:] = _finite(limits.upper_array[hard_rows])
+
+        v_lo, v_hi = (np.asarray(b, dtype=float) for b in model.velocity_limits)
+        check_bounds(v_lo, v_hi, "model velocity limits")
+        if np.any(v_lo > 0) or np.any(v_hi < 0):
+            raise ConfigurationError("model velocity limits must satisfy lower <= 0 <= upper")
+        self._v_lo, self._v_hi = _finite(v_lo), _finite(v_hi)
+        self._q_limits = model.position_limits
+        if self._q_limits is not None and model.nq != m:
+            raise ConfigurationError("position limits need nq == nv (1-dof joints)")
+        if self._q_limits is None:
+            self.qp.box_lower[:], self.qp.box_upper[:] = self._v_lo, self._v_hi
+        else:
+            self._inv_dt = 1.0 / self.dt
+            self._q_min_rate = np.asarray(self._q_limits[0], dtype=float) * self._inv_dt
+            self._q_max_rate = np.asarray(self._q_limits[1], dtype=float) * self._inv_dt
+
+        self._state = KinematicState(model)
+        self._e = np.zeros(p)
+        self._zero = np.zeros(m)
+        self._zero.flags.writeable = False
+        self.backend: QPBackend = make_backend(solver, self.qp, **dict(solver_options or {}))
+        self.status = ControllerStatus.OK
+        self.message = ""
+        self.status_counts: dict[ControllerStatus, int] = {s: 0 for s in ControllerStatus}
+        self._logged: set[ControllerStatus] = set()
+
+    # -- set-up checks --------------------------------------------------------------------
+    def _check_frames(self, model: KinematicModel) -> None:
+        referenced = set().union(*(c.task.frames() for c in self.constraints))
+        if self.limits is not None:
+            referenced.add(self.limits.frame)
+            if self.limits.frame not in model.frame_names:
+                raise ConfigurationError(
+                    f"velocity limits refer to frame {self.limits.frame!r}, which the model "
+                    f"does not move; model frames: {', '.join(sorted(model.frame_names))}"
+                )
+        self.world_frames = frozenset(referenced - set(model.frame_names) - {"world"})
+        """Frames the observation must provide each cycle."""
+
+    # -- the loop -------------------------------------------------------------------------
+    @property
+    def task_values(self) -> np.ndarray:
+        """e of the last cycle (p,), in task units; read-only view."""
+        view = self._e.view()
+        view.flags.writeable = False
+        return view
+
+    def set_task_bounds(self, index: int | str, lower: object, upper: object) -> None:
+        """Replace the bounds g_l, g_u of one constraint (by position or name), e.g. from a
+        streamed learner; takes effect at the next ``compute``."""
+        position = self._constraint_index(index)
+        constraint = self.constraints[position]
+        updated = TaskConstraint(
+            constraint.task, lower, upper, constraint.weight, constraint.gain, constraint.name
+        )
+        rows = self._stack.rows[position]
+        self._g_lower[rows] = _finite(updated.lower_array)
+        self._g_upper[rows] = _finite(updated.upper_array)
+        self.constraints = (
+            *self.constraints[:position],
+            updated,
+            *self.constraints[position + 1 :],
+        )
+
+    def _constraint_index(self, index: int | str) -> int:
+        if isinstance(index, str):
+            names = [c.name for c in self.constraints]
+            if index not in names:
+                raise ConfigurationError(
+                    f"no constraint named {index!r}; constraints: {', '.join(map(repr, names))}"
+                )
+            return names.index(index)
+        if not 0 <= index < len(self.constraints):
+            raise ConfigurationError(f"constraint index {index} out of range")
+        return index
+
+    def reset(self) -> None:
+        """Forget the warm start, e.g. before the phase is entered again."""
+        self.backend.reset()
+
+    def compute(self, observation: Observation) -> tuple[np.ndarray, ControllerStatus]:
+        """One control cycle: returns (c_dot of shape (m,), status). Never raises."""
+        try:
+            return self._compute(observation)
+        except Exception as exc:  # the loop must survive anything a plant can send
+            return self._stop(ControllerStatus.INVALID_OBSERVATION, f"{type(exc).__name__}: {exc}")
+
+    def _compute(self, observation: Observation) -> tuple[np.ndarray, ControllerStatus]:
+        q = np.asarray(observation.q, dtype=float)
+        if q.shape != (self.model.nq,):
+            return self._stop(
+                ControllerStatus.INVALID_OBSERVATION,
+                f"q has shape {q.shape}, expected ({self.model.nq},)",
+            )
+        if not _all_finite(q):
+            return self._stop(ControllerStatus.INVALID_OBSERVATION, "q contains NaN or inf")
+        frames = observation.frames
+        for frame in self.world_frames:
+            pose = frames.get(frame)
+            if pose is None:
+                return self._stop(
+                    ControllerStatus.INVALID_OBSERVATION, f"observation lacks frame {frame!r}"
+                )
+            if not (_all_finite(pose[0].ravel()) and _all_finite(pose[1])):
+                return self._stop(
+                    ControllerStatus.INVALID_OBSERVATION,
+                    f"pose of frame {frame!r} contains NaN or inf",
+                )
+
+        qp, state = self.qp, self._state
+        state.set(q, frames)
+        e = self._e
+        self._stack.evaluate(state, e, qp.J)
+        # eqs. 17-18: l_A = g_l - e, u_A = g_u - e (times the gain, 1/s in the paper)
+        np.multiply(self._gain, self._g_lower - e, out=qp.task_lower)
+        np.multiply(self._gain, self._g_upper - e, out=qp.task_upper)
+        if self._hard_rows.size:
+            qp.G[:] = state.jacobian(self.limits.frame)[self._hard_rows]
+        if self._q_limits is not None:
+            self._update_box(q)
+
+        s, outcome = self.backend.solve()
+        if outcome is not SolveOutcome.SOLVED:
+            status = (
+                ControllerStatus.INFEASIBLE
+                if outcome is SolveOutcome.INFEASIBLE
+                else ControllerStatus.SOLVER_FAILED
+            )
+            return self._stop(status, self.backend.message)
+        c_dot = self._make_safe(s[: qp.m])
+        if c_dot is None:
+            return self._stop(ControllerStatus.SOLVER_FAILED, self.message)
+        self.status = ControllerStatus.OK
+        self.status_counts[ControllerStatus.OK] += 1
+        return c_dot, ControllerStatus.OK
+
+    def _update_box(self, q: np.ndarray) -> None:
+        """Controllable bounds: model velocity limits intersected with the joint position
+        limits one period ahead, (limit - q) / dt. Zero stays inside the box, so the hard set
+        is never empty: a joint already beyond a limit may stop or move back."""
+        lo, hi = self.qp.box_lower, self.qp.box_upper
+        t = q * self._inv_dt
+        np.subtract(self._q_min_rate, t, out=lo)  # (q_min - q) / dt
+        np.maximum(lo, self._v_lo, out=lo)
+        np.minimum(lo, 0.0, out=lo)  # beyond a limit: stay or move back, never further out
+        np.subtract(self._q_max_rate, t, out=hi)
+        np.minimum(hi, self._v_hi, out=hi)
+        np.maximum(hi, 0.0, out=hi)
+
+    def _make_safe(self, c_dot: np.ndarray) -> np.ndarray | None:
+        """Remove the solver's tolerance-level excursions from the hard set.
+
+        The box is enforced exactly by clipping; hard rows G c_dot in [lo, hi] (which admit
+        zero) by scaling c_dot toward zero. Returns None if c_dot is not finite."""
+        qp = self.qp
+        c_dot = np.minimum(np.maximum(c_dot, qp.box_lower), qp.box_upper)
+        if not _all_finite(c_dot):
+            self.message = "solver returned a non-finite command"
+            return None
+        if qp.k:
+            rows = qp.G @ c_dot
+            above, below = rows - qp.hard_upper, qp.hard_lower - rows
+            if max(above.max(), below.max()) > 0.0:
+                outside = (above > 0) | (below > 0)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    ratio = np.where(rows > 0, qp.hard_upper, qp.hard_lower) / rows
+                c_dot = c_dot * max(0.0, float(np.min(ratio[outside])))
+        return c_dot
+
+    def _stop(self, status: ControllerStatus, message: str) -> tuple[np.ndarray, ControllerStatus]:
+        self.status = status
+        self.message = message
+        self.status_counts[status] += 1
+        if status not in self._logged:
+            self._logged.add(status)
+            logger.warning(
+                "phase %r: %s (%s); commanding zero velocity (logged once)",
+                self.name,
+                status.value,
+                message,
+            )
+        return self._zero, status

@@ -1,0 +1,16 @@
+"""Task functions e = f_e(o) with analytic Jacobians (paper 002 eqs. 6, 12-16)."""
+
+from cbmc.tasks.axis_component import AxisComponent
+from cbmc.tasks.point import PointFeature
+from cbmc.tasks.pouring import PAPER_CUP_HEIGHT_M, PouringTasks
+from cbmc.tasks.relative_position import RelativePosition
+from cbmc.tasks.task import TaskFunction
+
+__all__ = [
+    "PAPER_CUP_HEIGHT_M",
+    "AxisComponent",
+    "PointFeature",
+    "PouringTasks",
+    "RelativePosition",
+    "TaskFunction",
+]
