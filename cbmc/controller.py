@@ -81,9 +81,12 @@ class PhaseController:
     constraints: the phase's task constraints (p rows in total).
     limits: the phase's velocity limits on a frame (hard rows), or None.
     solver: QP backend name (``osqp``, ``daqp``, ``proxqp``, ``qpsolvers:<name>``).
+    fallback: backend that solves a cycle the main solver did not (e.g. OSQP at its
+        iteration limit), or None for a zero command instead. DAQP by default: an exact
+        active-set method, ~5 us on a phase of this size.
     dt: control period [s]; joint position limits are kept for one period ahead.
     mu: controllable weight of eq. 19.
-    solver_options: passed to the backend (e.g. OSQP settings).
+    solver_options, fallback_options: passed to the backends (e.g. OSQP settings).
     """
 
     def __init__(
@@ -92,9 +95,11 @@ class PhaseController:
         constraints: Sequence[TaskConstraint],
         limits: VelocityLimits | None = None,
         solver: str = "osqp",
+        fallback: str | None = "daqp",
         dt: float = 0.001,
         mu: float = DEFAULT_MU,
         solver_options: Mapping[str, Any] | None = None,
+        fallback_options: Mapping[str, Any] | None = None,
         name: str = "",
     ) -> None:
         if not constraints:
@@ -121,11 +126,12 @@ class PhaseController:
         weights = np.concatenate([np.full(m, self.mu), task_weights + self.mu])  # eq. 19
 
         hard_rows = limits.finite_rows if limits is not None else np.zeros(0, int)
-        self._hard_rows = hard_rows
         self.qp = SlackQP(m, p, hard_rows.size, weights)
         if limits is not None:
             self.qp.hard_lower[:] = _finite(limits.lower_array[hard_rows])
             self.qp.hard_upper[:] = _finite(limits.upper_array[hard_rows])
+        # rows of the frame Jacobian that are hard rows (a slice when all six: no gather)
+        self._hard_rows: slice | np.ndarray = slice(0, 6) if hard_rows.size == 6 else hard_rows
 
         v_lo, v_hi = (np.asarray(b, dtype=float) for b in model.velocity_limits)
         check_bounds(v_lo, v_hi, "model velocity limits")
@@ -147,9 +153,15 @@ class PhaseController:
         self._zero = np.zeros(m)
         self._zero.flags.writeable = False
         self.backend: QPBackend = make_backend(solver, self.qp, **dict(solver_options or {}))
+        self.fallback: QPBackend | None = None
+        if fallback is not None and fallback != solver:
+            self.fallback = make_backend(fallback, self.qp, **dict(fallback_options or {}))
+        self.fallback_cycles = 0
+        """Cycles solved by the fallback backend after the main one failed."""
         self.status = ControllerStatus.OK
         self.message = ""
-        self.status_counts: dict[ControllerStatus, int] = {s: 0 for s in ControllerStatus}
+        self._ok_cycles = 0
+        self._failed_cycles: dict[ControllerStatus, int] = {}
         self._logged: set[ControllerStatus] = set()
 
     # -- set-up checks --------------------------------------------------------------------
@@ -172,6 +184,13 @@ class PhaseController:
         view = self._e.view()
         view.flags.writeable = False
         return view
+
+    @property
+    def status_counts(self) -> dict[ControllerStatus, int]:
+        """How many cycles ended with each status since construction."""
+        counts = {status: self._failed_cycles.get(status, 0) for status in ControllerStatus}
+        counts[ControllerStatus.OK] = self._ok_cycles
+        return counts
 
     def set_task_bounds(self, index: int | str, lower: object, upper: object) -> None:
         """Replace the bounds g_l, g_u of one constraint (by position or name), e.g. from a
@@ -242,24 +261,28 @@ class PhaseController:
         # eqs. 17-18: l_A = g_l - e, u_A = g_u - e (times the gain, 1/s in the paper)
         np.multiply(self._gain, self._g_lower - e, out=qp.task_lower)
         np.multiply(self._gain, self._g_upper - e, out=qp.task_upper)
-        if self._hard_rows.size:
+        if qp.k:
             qp.G[:] = state.jacobian(self.limits.frame)[self._hard_rows]
         if self._q_limits is not None:
             self._update_box(q)
 
         s, outcome = self.backend.solve()
+        if outcome is not SolveOutcome.SOLVED and self.fallback is not None:
+            self._note_fallback()
+            s, outcome = self.fallback.solve()
         if outcome is not SolveOutcome.SOLVED:
             status = (
                 ControllerStatus.INFEASIBLE
                 if outcome is SolveOutcome.INFEASIBLE
                 else ControllerStatus.SOLVER_FAILED
             )
-            return self._stop(status, self.backend.message)
+            failed = self.fallback if self.fallback is not None else self.backend
+            return self._stop(status, failed.message)
         c_dot = self._make_safe(s[: qp.m])
         if c_dot is None:
             return self._stop(ControllerStatus.SOLVER_FAILED, self.message)
         self.status = ControllerStatus.OK
-        self.status_counts[ControllerStatus.OK] += 1
+        self._ok_cycles += 1
         return c_dot, ControllerStatus.OK
 
     def _update_box(self, q: np.ndarray) -> None:
@@ -287,18 +310,27 @@ class PhaseController:
             return None
         if qp.k:
             rows = qp.G @ c_dot
-            above, below = rows - qp.hard_upper, qp.hard_lower - rows
-            if max(above.max(), below.max()) > 0.0:
-                outside = (above > 0) | (below > 0)
+            above, below = rows > qp.hard_upper, rows < qp.hard_lower
+            if above.any() or below.any():
                 with np.errstate(divide="ignore", invalid="ignore"):
                     ratio = np.where(rows > 0, qp.hard_upper, qp.hard_lower) / rows
-                c_dot = c_dot * max(0.0, float(np.min(ratio[outside])))
+                c_dot = c_dot * max(0.0, float(np.min(ratio[above | below])))
         return c_dot
+
+    def _note_fallback(self) -> None:
+        self.fallback_cycles += 1
+        if self.fallback_cycles == 1:
+            logger.info(
+                "phase %r: %s; cycle solved by fallback %s (logged once)",
+                self.name,
+                self.backend.message,
+                self.fallback.name,
+            )
 
     def _stop(self, status: ControllerStatus, message: str) -> tuple[np.ndarray, ControllerStatus]:
         self.status = status
         self.message = message
-        self.status_counts[status] += 1
+        self._failed_cycles[status] = self._failed_cycles.get(status, 0) + 1
         if status not in self._logged:
             self._logged.add(status)
             logger.warning(

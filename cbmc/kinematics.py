@@ -81,9 +81,9 @@ class KinematicState:
 
     Task functions read poses and Jacobians through this object. Frames of the model move
     with c_dot; frames given in the observation (e.g. the pancake maker) are fixed during
-    the cycle and have a zero Jacobian. ``evaluate`` memoises task results for the cycle,
-    so that a point or vector shared by several tasks (the cup bottom in e1 and e3) is
-    computed once; composite tasks should evaluate their parts through it.
+    the cycle and have a zero Jacobian. ``evaluate`` memoises a task's result for the cycle;
+    use it (or ``memo``) for parts that are costly and shared by several tasks, like the
+    cup's top centre in e2 and e3. Cheap parts may simply be evaluated twice.
     """
 
     def __init__(self, model: KinematicModel) -> None:
@@ -92,21 +92,21 @@ class KinematicState:
         self._zero_jacobian = np.zeros((6, model.nv))
         self._zero_jacobian.flags.writeable = False
         self._world: Mapping[str, Pose] = {}
-        self._memo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.memo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        """Per-cycle results keyed by ``id(task)``; cleared by ``set``."""
 
     def set(self, q: np.ndarray, world_frames: Mapping[str, Pose]) -> None:
         """Start a new cycle at configuration q with these uncontrolled frame poses."""
         self.model.update(q)
         self._world = world_frames
-        self._memo.clear()
+        self.memo.clear()
 
     def evaluate(self, task: TaskLike) -> tuple[np.ndarray, np.ndarray]:
         """(e, J) of a task at this cycle's state, computed at most once per cycle."""
         key = id(task)
-        hit = self._memo.get(key)
+        hit = self.memo.get(key)
         if hit is None:
-            hit = task.evaluate(self)
-            self._memo[key] = hit
+            hit = self.memo[key] = task.evaluate(self)
         return hit
 
     def knows(self, frame: str) -> bool:

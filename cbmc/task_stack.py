@@ -32,6 +32,8 @@ class _Block:
             picked = [int(i) for i in np.argmax(axes, axis=1)]
             self.pick = _as_slice(picked)
             self.axes = None
+            if isinstance(self.pick, slice) and self.pick == slice(0, task.dim):  # x, y, z in order
+                self.pick = None
 
 
 def _as_slice(rows: list[int]) -> slice | np.ndarray:
@@ -66,7 +68,7 @@ class TaskStack:
     def evaluate(self, state: KinematicState, e: np.ndarray, jacobian: np.ndarray) -> None:
         """Write every row's value into e and its Jacobian row into ``jacobian``."""
         for block in self._blocks:
-            value, jac = state.evaluate(block.task)
+            value, jac = block.task.evaluate(state)
             if block.pick is not None:
                 e[block.rows] = value[block.pick]
                 jacobian[block.rows] = jac[block.pick]

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import ctypes
 import enum
+import warnings
 from abc import ABC, abstractmethod
 from typing import Any
 
@@ -61,7 +62,7 @@ class OsqpBackend(QPBackend):
         "eps_abs": 1e-6,
         "eps_rel": 1e-6,
         "check_termination": 5,
-        "max_iter": 4000,
+        "max_iter": 400,  # bounds a cycle to ~0.2 ms; the controller's fallback takes over
     }
 
     def __init__(self, qp: SlackQP, **options: Any) -> None:
@@ -168,7 +169,7 @@ class DaqpBackend(_DenseBackend):
 
 
 class ProxqpBackend(_DenseBackend):
-    """ProxQP (proxsuite) dense, with box constraints, warm-started from the previous cycle."""
+    """ProxQP (proxsuite) dense, with box constraints, started from the previous x and y."""
 
     name = "proxqp"
 
@@ -178,7 +179,7 @@ class ProxqpBackend(_DenseBackend):
 
         self._proxqp = proxqp
         self._solver = proxqp.dense.QP(qp.n, 0, qp.p + qp.k, True)
-        settings = {"eps_abs": 1e-7, "verbose": False, **options}
+        settings = {"eps_abs": 1e-6, "eps_primal_inf": 1e-9, "verbose": False, **options}
         for key, value in settings.items():
             setattr(self._solver.settings, key, value)
         self._fill()
@@ -193,7 +194,10 @@ class ProxqpBackend(_DenseBackend):
             self._box_lower,
             self._box_upper,
         )
-        self._warm = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        # Warm-starting the proximal parameters too (WARM_START_WITH_PREVIOUS_RESULT) made
+        # ProxQP 0.8 report false infeasibility and wrong "solved" points in ~3% of the cycles
+        # of tests/test_controller.py's stress test; reusing only the previous x, y does not.
+        self._warm = proxqp.InitialGuess.COLD_START_WITH_PREVIOUS_RESULT
         self._solver.settings.initial_guess = self._warm
         self._solved = proxqp.QPSolverOutput.PROXQP_SOLVED
         self._infeasible = proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
@@ -253,9 +257,11 @@ class QpsolversBackend(_DenseBackend):
         else:
             problem = self._qpsolvers.Problem(p_matrix, np.zeros(n), lb=lb, ub=ub)
         try:
-            solution = self._qpsolvers.solve_problem(
-                problem, solver=self._solver_name, **self._options
-            )
+            with warnings.catch_warnings():  # failures are reported through the outcome
+                warnings.simplefilter("ignore")
+                solution = self._qpsolvers.solve_problem(
+                    problem, solver=self._solver_name, **self._options
+                )
         except Exception as exc:  # a third-party solver may raise anything
             return self._fail(SolveOutcome.FAILED, f"{self.name}: {exc}")
         if solution.found and solution.x is not None and np.all(np.isfinite(solution.x)):

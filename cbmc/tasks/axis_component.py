@@ -56,7 +56,7 @@ class AxisComponent(TaskFunction):
         return self.vector.frames() | {self.axis_frame}
 
     def evaluate(self, state: KinematicState) -> tuple[np.ndarray, np.ndarray]:
-        v, jv = state.evaluate(self.vector)
+        v, jv = self.vector.evaluate(state)
         if self.axis_frame == "world":
             return self._axis @ v, self._axis @ jv
         rotation, _ = state.pose(self.axis_frame)

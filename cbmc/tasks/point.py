@@ -51,12 +51,13 @@ class PointFeature(TaskFunction):
     def evaluate(self, state: KinematicState) -> tuple[np.ndarray, np.ndarray]:
         rotation, origin = state.pose(self.frame)
         jac = state.jacobian(self.frame)
-        if self._has_offset:
+        if not self._has_offset:
+            return origin, jac[:3]
+        memo = state.memo  # an offset point costs a few matrix products: share it per cycle
+        hit = memo.get(id(self))
+        if hit is None:
             r = rotation @ self._offset
             x, y, z = r.tolist()
             skew = np.array(((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0)))
-            position = origin + r
-            jacobian = jac[:3] - skew @ jac[3:]
-        else:
-            position, jacobian = origin, jac[:3]
-        return position, jacobian
+            hit = memo[id(self)] = (origin + r, jac[:3] - skew @ jac[3:])
+        return hit

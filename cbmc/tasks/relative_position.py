@@ -31,8 +31,8 @@ class RelativePosition(TaskFunction):
         return self.a.frames() | self.b.frames()
 
     def evaluate(self, state: KinematicState) -> tuple[np.ndarray, np.ndarray]:
-        pa, ja = state.evaluate(self.a)
-        pb, jb = state.evaluate(self.b)
+        pa, ja = self.a.evaluate(state)
+        pb, jb = self.b.evaluate(state)
         if not state.is_model_frame(self.b.frame):  # b does not move with c_dot
             return pa - pb, ja
         return pa - pb, ja - jb

@@ -1,0 +1,118 @@
+"""Benchmark of one control cycle of the Panda in pouring phase 1 (paper 002 eq. 15).
+
+A cycle is ``PhaseController.compute``: kinematics update + task Jacobians (six rows: the
+world components of e1 and e3) + QP update + solve + the hard-limit guard. Every solver
+replays the same recorded closed-loop observation sequence (the arm converging from several
+starts), so warm starts see realistic cycle-to-cycle changes and all solvers see the same
+inputs. Rounds alternate the solvers to spread machine noise. Prints one JSON object.
+
+    python benchmarks/controller.py --json [--cycles 5000] [--rounds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import numpy as np
+
+from cbmc import Observation, PhaseController, Pose, PouringTasks, TaskConstraint, VelocityLimits
+from robots import PinocchioArm, load_arm
+
+STARTS = [
+    np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]),
+    np.array([0.4, 0.1, -0.3, -1.8, 0.2, 1.7, 0.3]),
+    np.array([-0.5, -0.6, 0.4, -2.5, -0.3, 2.3, 1.2]),
+]
+MAKER = Pose(np.eye(3), np.array([0.5, 0.1, 0.25]))
+
+
+def phase1(arm: PinocchioArm, solver: str) -> PhaseController:
+    tasks = PouringTasks.build("cup", "maker")
+    lower = [-0.01, -0.01, 0.20, -0.005, -0.005, 0.105]
+    upper = [0.01, 0.01, 0.22, 0.005, 0.005, 0.108]
+    rows = tasks.components("e1") + tasks.components("e3")
+    constraints = [
+        TaskConstraint(task, lo, hi) for task, lo, hi in zip(rows, lower, upper, strict=True)
+    ]
+    limits = VelocityLimits("cup", (-0.5, 0.5), (-1.0, 1.0))
+    return PhaseController(arm, constraints, limits, solver=solver)
+
+
+def record_observations(
+    arm: PinocchioArm, cycles: int
+) -> tuple[list[Observation], list[np.ndarray]]:
+    """Closed loop with the exact DAQP solution; returns observations and commands."""
+    reference = phase1(arm, "daqp")
+    observations, commands = [], []
+    per_start = cycles // len(STARTS)
+    for start in STARTS:
+        q = start.copy()
+        for _ in range(per_start):
+            observation = Observation(q.copy(), {"maker": MAKER})
+            c_dot, _ = reference.compute(observation)
+            observations.append(observation)
+            commands.append(np.array(c_dot))
+            q = arm.integrate(q, c_dot, 0.001)
+    return observations, commands
+
+
+def time_solver(
+    arm: PinocchioArm, solver: str, observations: list[Observation]
+) -> tuple[np.ndarray, list]:
+    controller = phase1(arm, solver)
+    seconds = np.empty(len(observations))
+    commands = []
+    for i, observation in enumerate(observations):
+        start = time.perf_counter()
+        c_dot, _ = controller.compute(observation)
+        seconds[i] = time.perf_counter() - start
+        commands.append(c_dot)
+    return seconds, commands
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="print JSON (the only output)")
+    parser.add_argument("--cycles", type=int, default=6000)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--oneshot-cycles", type=int, default=600)
+    args = parser.parse_args()
+
+    arm = load_arm("panda")
+    arm.add_frame("cup", "tool", (0.0, 0.0, 0.05))
+    observations, reference = record_observations(arm, args.cycles)
+    solvers = ["osqp", "daqp", "proxqp"]
+    samples: dict[str, list[np.ndarray]] = {name: [] for name in solvers}
+    errors: dict[str, float] = {}
+    for round_index in range(args.rounds):
+        for name in solvers[round_index % len(solvers) :] + solvers[: round_index % len(solvers)]:
+            seconds, commands = time_solver(arm, name, observations)
+            samples[name].append(seconds)
+            errors[name] = max(
+                float(np.max(np.abs(c - r))) for c, r in zip(commands, reference, strict=True)
+            )
+    oneshot, _ = time_solver(arm, "qpsolvers:osqp", observations[: args.oneshot_cycles])
+    result = {
+        "cycles": len(observations),
+        "rounds": args.rounds,
+        "default": "osqp",
+        "solvers": {
+            name: {
+                "median_us": round(float(np.median(np.concatenate(s))) * 1e6, 2),
+                "p99_us": round(float(np.percentile(np.concatenate(s), 99)) * 1e6, 2),
+                "max_abs_diff_to_daqp_rad_s": float(f"{errors[name]:.3g}"),
+            }
+            for name, s in samples.items()
+        },
+        "oneshot_qpsolvers_osqp_median_us": round(float(np.median(oneshot)) * 1e6, 2),
+        "machine": f"{platform.machine()} {platform.python_implementation()} "
+        f"{platform.python_version()}",
+    }
+    print(json.dumps(result, indent=None if args.json else 2))
+
+
+if __name__ == "__main__":
+    main()

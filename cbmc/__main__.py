@@ -1,0 +1,3 @@
+from cbmc.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,55 @@
+"""The ``cbmc`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from cbmc.demo import run_demo
+
+    result = run_demo(solver=args.solver, seed=args.seed, duration_s=args.duration)
+    return 0 if result.converged else 1
+
+
+def _solvers(args: argparse.Namespace) -> int:
+    from cbmc.qp.backends import available_solvers
+
+    print("\n".join(available_solvers()))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cbmc", description="Constraint-based motion control learned from demonstrations."
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    demo = commands.add_parser(
+        "demo", help="run pouring phase 1 on the kinematic Panda and print its convergence"
+    )
+    demo.add_argument("--solver", default="osqp", help="QP backend (see `cbmc solvers`)")
+    demo.add_argument("--seed", type=int, default=0, help="seed of the maker position")
+    demo.add_argument("--duration", type=float, default=10.0, help="time limit [s]")
+    demo.set_defaults(run=_demo)
+    solvers = commands.add_parser("solvers", help="list the QP backends available here")
+    solvers.set_defaults(run=_solvers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except Exception as exc:  # a clear one-line error instead of a traceback
+        from cbmc.errors import CbmcError
+
+        if isinstance(exc, CbmcError):
+            print(f"cbmc: error: {exc}", file=sys.stderr)
+            return 2
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,387 @@
+"""Closed-loop behaviour of PhaseController on kinematic integration (no MuJoCo)."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+from conftest import random_configuration, random_rotation
+
+from cbmc import (
+    ConfigurationError,
+    ControllerStatus,
+    Observation,
+    PhaseController,
+    Pose,
+    PouringTasks,
+    SolverUnavailableError,
+    TaskConstraint,
+    VelocityLimits,
+)
+from robots import FloatingObject, configuration_from_pose
+
+NATIVE = ["osqp", "daqp", "proxqp"]
+H = 0.108
+MAKER = Pose(np.eye(3), np.array([0.5, 0.0, 0.1]))
+
+
+def pouring_constraints(e1_target, e3_target, e1_half=0.02, e3_half=0.01, tasks=None):
+    tasks = tasks or PouringTasks.build("cup", "maker")
+    rows = tasks.components("e1") + tasks.components("e3")
+    centres = np.concatenate([e1_target, e3_target])
+    halves = [e1_half] * 3 + [e3_half] * 3
+    return [
+        TaskConstraint(task, c - h, c + h, name=f"row{i}")
+        for i, (task, c, h) in enumerate(zip(rows, centres, halves, strict=True))
+    ]
+
+
+def run(controller, model, q, steps, dt, frames=None):
+    frames = {"maker": MAKER} if frames is None else frames
+    for _ in range(steps):
+        c_dot, status = controller.compute(Observation(q, frames))
+        assert status is ControllerStatus.OK, controller.message
+        q = model.integrate(q, c_dot, dt)
+    controller.compute(Observation(q, frames))
+    return q
+
+
+def assert_inside(controller, tol):
+    e = controller.task_values
+    lower = np.concatenate([c.lower_array for c in controller.constraints])
+    upper = np.concatenate([c.upper_array for c in controller.constraints])
+    assert np.all(e >= lower - tol) and np.all(e <= upper + tol), (e, lower, upper)
+
+
+@pytest.mark.parametrize("solver", NATIVE)
+def test_floating_cup_reaches_bounds_from_random_starts(solver):
+    rng = np.random.default_rng(1)
+    dt = 0.005
+    for _ in range(6):
+        cup = FloatingObject({"cup": (0, 0, 0)})
+        q = random_configuration(cup, rng)
+        e1_target = rng.uniform([-0.1, -0.1, 0.1], [0.1, 0.1, 0.3])
+        e3_target = random_rotation(rng) @ [0, 0, H]
+        controller = PhaseController(
+            cup,
+            pouring_constraints(e1_target, e3_target),
+            VelocityLimits("cup", (-0.5, 0.5), (-2.0, 2.0)),
+            solver=solver,
+            dt=dt,
+        )
+        run(controller, cup, q, steps=2000, dt=dt)  # 10 s at the paper's gain of 1/s
+        assert_inside(controller, tol=1e-4)
+
+
+@pytest.mark.parametrize("solver", NATIVE)
+def test_panda_reaches_bounds_from_perturbed_starts(panda, solver):
+    """Targets are poses the Panda can reach (forward kinematics of a random q*); starts are
+    q* perturbed by up to 0.3 rad per joint."""
+    rng = np.random.default_rng(2)
+    dt = 0.002
+    for _ in range(3):
+        lo, hi = panda.position_limits
+        q_target = rng.uniform(lo + 0.4, hi - 0.4)
+        panda.update(q_target)
+        rotation, position = panda.frame_pose("cup")
+        controller = PhaseController(
+            panda,
+            pouring_constraints(position - MAKER.translation, rotation @ [0, 0, H], 0.01, 0.005),
+            VelocityLimits("cup", (-0.5, 0.5), (-1.5, 1.5)),
+            solver=solver,
+            dt=dt,
+        )
+        q = np.clip(q_target + rng.uniform(-0.3, 0.3, 7), lo, hi)
+        run(controller, panda, q, steps=5000, dt=dt)
+        assert_inside(controller, tol=2e-4)
+
+
+@pytest.mark.parametrize("solver", NATIVE)
+def test_heavier_constraint_wins_a_contradiction(solver):
+    """Two constraints ask for e1.z = 0.3 (w_t = 10) and e1.z = 0.1 (w_t = 1). At rest the
+    QP's optimality gives z = ((w1 + mu) g1 + (w2 + mu) g2) / (w1 + w2 + 2 mu)."""
+    cup = FloatingObject({"cup": (0, 0, 0)})
+    z_rows = PouringTasks.build("cup", "maker").components("e1")[2]
+    mu, w1, w2 = 0.001, 10.0, 1.0
+    controller = PhaseController(
+        cup,
+        [TaskConstraint(z_rows, 0.3, 0.3, weight=w1), TaskConstraint(z_rows, 0.1, 0.1, weight=w2)],
+        solver=solver,
+        mu=mu,
+    )
+    q = configuration_from_pose(np.eye(3), MAKER.translation + [0.0, 0.0, 0.0])
+    run(controller, cup, q, steps=400, dt=0.02)
+    z = controller.task_values[0]
+    expected = ((w1 + mu) * 0.3 + (w2 + mu) * 0.1) / (w1 + w2 + 2 * mu)
+    assert z == pytest.approx(expected, abs=1e-4)
+    assert abs(z - 0.3) < abs(z - 0.1)
+
+
+TIGHT_OSQP = {"eps_abs": 1e-10, "eps_rel": 1e-10, "max_iter": 200_000}
+
+
+@pytest.mark.parametrize(
+    "solver, options, rtol",
+    [
+        ("daqp", {}, 1e-8),
+        ("qpsolvers:daqp", {}, 1e-8),
+        ("osqp", {}, 1e-2),  # ADMM at its default tolerances: about 0.5 % here
+        ("osqp", TIGHT_OSQP, 1e-5),
+        ("proxqp", {}, 1e-2),
+        ("proxqp", {"eps_abs": 1e-11}, 1e-5),
+    ],
+)
+def test_redundant_arm_gets_the_minimum_cost_command(panda, solver, options, rtol):
+    """7 joints, 3 equality-like rows: argmin mu|c|^2 + (w + mu)|eps|^2, J c + eps = b has the
+    closed form c = J^T (J J^T + mu / (w + mu) I)^-1 b (box inactive)."""
+    rng = np.random.default_rng(4)
+    e1 = PouringTasks.build("cup", "maker").e1
+    for _ in range(5):
+        q = random_configuration(panda, rng)
+        panda.update(q)
+        _, position = panda.frame_pose("cup")
+        goal = position - MAKER.translation + rng.uniform(-0.002, 0.002, 3)
+        weight = float(rng.uniform(0.5, 5.0))
+        controller = PhaseController(
+            panda,
+            [TaskConstraint(e1, goal, goal, weight=weight)],
+            solver=solver,
+            fallback=None,
+            solver_options=options,
+        )
+        c_dot, status = controller.compute(Observation(q, {"maker": MAKER}))
+        assert status is ControllerStatus.OK
+        jac = controller.qp.J
+        b = goal - controller.task_values
+        w = weight + controller.mu
+        expected = jac.T @ np.linalg.solve(jac @ jac.T + controller.mu / w * np.eye(3), b)
+        v_lo, v_hi = panda.velocity_limits
+        assert np.all(np.abs(expected) < 0.5 * v_hi)  # the box is inactive: closed form holds
+        scale = np.abs(expected).max()
+        np.testing.assert_allclose(c_dot, expected, atol=rtol * scale)
+
+
+@pytest.mark.parametrize("solver", NATIVE)
+def test_satisfied_constraints_cost_nothing(cup, solver):
+    """Inside every bound the minimum-cost command is standing still."""
+    q = configuration_from_pose(np.eye(3), MAKER.translation + [0.0, 0.0, 0.2])
+    controller = PhaseController(cup, pouring_constraints([0, 0, 0.2], [0, 0, H]), solver=solver)
+    c_dot, status = controller.compute(Observation(q, {"maker": MAKER}))
+    assert status is ControllerStatus.OK
+    np.testing.assert_allclose(c_dot, 0.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("solver", NATIVE)
+def test_hard_limits_hold_over_10000_random_cycles(panda, solver):
+    """Random targets far outside the workspace push the arm into its limits: the joint
+    velocity limits, the cup's Cartesian limits and the joint position limits must hold in
+    every cycle (joint limits checked on the integrated q)."""
+    rng = np.random.default_rng(5)
+    dt = 0.001
+    lo, hi = panda.position_limits
+    v_lo, v_hi = panda.velocity_limits
+    tasks = PouringTasks.build("cup", "maker")
+    q = rng.uniform(lo, hi)
+    controller = None
+    worst_box = worst_cartesian = worst_joint = 0.0
+    for cycle in range(10_000):
+        if cycle % 500 == 0:
+            limits = VelocityLimits(
+                "cup",
+                (-rng.uniform(0.05, 1.0), rng.uniform(0.05, 1.0)),
+                (-rng.uniform(0.1, 3.0), rng.uniform(0.1, 3.0)),
+            )
+            target = rng.uniform(-2.0, 2.0, 3)
+            controller = PhaseController(
+                panda,
+                pouring_constraints(target, rng.normal(size=3), 0.01, 0.01, tasks),
+                limits,
+                solver=solver,
+                dt=dt,
+            )
+        if cycle % 97 == 0:  # now and then, start a cycle right at (or on) a joint limit
+            j = rng.integers(7)
+            q[j] = lo[j] if rng.random() < 0.5 else hi[j]
+        c_dot, status = controller.compute(Observation(q, {"maker": MAKER}))
+        assert status is ControllerStatus.OK, controller.message
+        worst_box = max(worst_box, float(np.max(np.abs(c_dot) - v_hi)))
+        twist = panda.frame_jacobian("cup") @ c_dot
+        worst_cartesian = max(
+            worst_cartesian,
+            float(np.max(twist - limits.upper_array)),
+            float(np.max(limits.lower_array - twist)),
+        )
+        q = panda.integrate(q, c_dot, dt)
+        worst_joint = max(worst_joint, float(np.max(lo - q)), float(np.max(q - hi)))
+    assert worst_box <= 0.0
+    assert worst_cartesian <= 1e-12
+    assert worst_joint <= 1e-12
+
+
+def test_velocity_limits_of_floating_object_hold(cup):
+    rng = np.random.default_rng(6)
+    limits = VelocityLimits("handle", (-0.2, 0.3), ([-1.0, -0.5, -0.1], [0.1, 0.5, 1.0]))
+    for solver in NATIVE:
+        controller = PhaseController(
+            cup, pouring_constraints([1.0, -1.0, 2.0], [0.0, H, 0.0]), limits, solver=solver
+        )
+        q = random_configuration(cup, rng)
+        for _ in range(500):
+            c_dot, status = controller.compute(Observation(q, {"maker": MAKER}))
+            assert status is ControllerStatus.OK
+            twist = cup.frame_jacobian("handle") @ c_dot
+            assert np.all(twist <= limits.upper_array + 1e-12)
+            assert np.all(twist >= limits.lower_array - 1e-12)
+            q = cup.integrate(q, c_dot, 0.01)
+
+
+# -- never raise inside the loop ---------------------------------------------------------------
+def make_cup_controller(solver="osqp", fallback=None, fallback_options=None, **options):
+    cup = FloatingObject({"cup": (0, 0, 0)})
+    controller = PhaseController(
+        cup,
+        pouring_constraints([0, 0, 0.2], [0, 0, H]),
+        VelocityLimits("cup", (-0.5, 0.5), (-1, 1)),
+        solver=solver,
+        fallback=fallback,
+        solver_options=options,
+        fallback_options=fallback_options,
+    )
+    q = configuration_from_pose(random_rotation(np.random.default_rng(0)), [0.1, 0.2, 0.3])
+    return controller, q
+
+
+FORCED_OSQP_FAILURE = {"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12, "check_termination": 1}
+
+
+def test_forced_solver_failure_gives_zero_command_and_status(caplog):
+    controller, q = make_cup_controller("osqp", **FORCED_OSQP_FAILURE)
+    with caplog.at_level(logging.WARNING, logger="cbmc.controller"):
+        for _ in range(3):
+            c_dot, status = controller.compute(Observation(q, {"maker": MAKER}))
+            assert status is ControllerStatus.SOLVER_FAILED
+            assert np.all(c_dot == 0.0) and c_dot.shape == (6,)
+    assert "MAX_ITER" in controller.message
+    assert controller.status_counts[ControllerStatus.SOLVER_FAILED] == 3
+    assert len([r for r in caplog.records if "solver failed" in r.getMessage()]) == 1
+
+
+def test_fallback_solver_takes_over_a_failed_cycle(caplog):
+    controller, q = make_cup_controller("osqp", fallback="daqp", **FORCED_OSQP_FAILURE)
+    exact, _ = make_cup_controller("daqp")
+    with caplog.at_level(logging.INFO, logger="cbmc.controller"):
+        for _ in range(3):
+            c_dot, status = controller.compute(Observation(q, {"maker": MAKER}))
+            assert status is ControllerStatus.OK
+    expected, _ = exact.compute(Observation(q, {"maker": MAKER}))
+    np.testing.assert_allclose(c_dot, expected, atol=1e-9)
+    assert np.any(c_dot != 0.0)
+    assert controller.fallback_cycles == 3
+    assert len([r for r in caplog.records if "fallback daqp" in r.getMessage()]) == 1
+
+
+def test_failure_of_main_and_fallback_solver_is_reported(caplog):
+    controller, q = make_cup_controller(
+        "osqp",
+        fallback="qpsolvers:osqp",
+        fallback_options={"max_iter": 1, "eps_abs": 1e-12, "eps_rel": 1e-12},
+        **FORCED_OSQP_FAILURE,
+    )
+    c_dot, status = controller.compute(Observation(q, {"maker": MAKER}))
+    assert status is ControllerStatus.SOLVER_FAILED and not np.any(c_dot)
+    assert "qpsolvers:osqp" in controller.message
+
+
+def test_daqp_iteration_limit_is_a_solver_failure():
+    controller, q = make_cup_controller("daqp", iter_limit=1)
+    c_dot, status = controller.compute(Observation(q, {"maker": MAKER}))
+    assert status is ControllerStatus.SOLVER_FAILED and not np.any(c_dot)
+
+
+@pytest.mark.parametrize("solver", NATIVE)
+@pytest.mark.parametrize(
+    "corrupt, message",
+    [
+        (lambda q, f: (np.where(np.arange(7) == 2, np.nan, q), f), "NaN or inf"),
+        (lambda q, f: (np.where(np.arange(7) == 0, np.inf, q), f), "NaN or inf"),
+        (lambda q, f: (q[:6], f), "shape"),
+        (lambda q, f: (q, {}), "lacks frame 'maker'"),
+        (lambda q, f: (q, {"maker": Pose(np.full((3, 3), np.nan), np.zeros(3))}), "maker"),
+        (lambda q, f: (q, {"maker": Pose(np.eye(3), np.array([0.0, np.inf, 0.0]))}), "maker"),
+    ],
+)
+def test_bad_observation_gives_zero_command_and_status(solver, corrupt, message):
+    controller, q = make_cup_controller(solver)
+    good, status = controller.compute(Observation(q, {"maker": MAKER}))
+    assert status is ControllerStatus.OK and np.any(good)
+    bad_q, bad_frames = corrupt(q, {"maker": MAKER})
+    c_dot, status = controller.compute(Observation(bad_q, bad_frames))
+    assert status is ControllerStatus.INVALID_OBSERVATION
+    assert c_dot.shape == (6,) and not np.any(c_dot)
+    assert message in controller.message
+    again, status = controller.compute(Observation(q, {"maker": MAKER}))
+    assert status is ControllerStatus.OK  # the loop recovers with the next good observation
+    np.testing.assert_allclose(again, good, atol=1e-4)
+
+
+def test_zero_command_cannot_be_modified_by_caller():
+    controller, q = make_cup_controller()
+    c_dot, _ = controller.compute(Observation(np.full(7, np.nan), {"maker": MAKER}))
+    with pytest.raises(ValueError):
+        c_dot[0] = 1.0
+
+
+# -- set-up errors are raised, clearly, at construction ------------------------------------------
+def test_unknown_solver_lists_available_ones(cup):
+    with pytest.raises(SolverUnavailableError, match=r"'gurobi'.*available here: osqp, daqp"):
+        PhaseController(cup, pouring_constraints([0, 0, 0.2], [0, 0, H]), solver="gurobi")
+
+
+def test_generic_qpsolvers_backend_is_reachable_by_name(cup):
+    controller = PhaseController(
+        cup, pouring_constraints([0, 0, 0.2], [0, 0, H]), solver="qpsolvers:proxqp"
+    )
+    assert controller.backend.name == "qpsolvers:proxqp"
+
+
+@pytest.mark.parametrize(
+    "build, message",
+    [
+        (lambda t: TaskConstraint(t.e1, [0, 0, 0.3], [0, 0, 0.2]), "lower bound 0.3 > upper"),
+        (lambda t: TaskConstraint(t.e1, [0, np.nan, 0], 1.0), "NaN"),
+        (lambda t: TaskConstraint(t.e1, [0, 0], 1.0), "3 numbers"),
+        (lambda t: TaskConstraint(t.e1, 0, 1, weight=-1), "weight"),
+        (lambda t: TaskConstraint(t.e1, 0, 1, gain=0), "gain"),
+        (lambda t: VelocityLimits("cup", (0.1, 0.5)), "exclude zero"),
+        (lambda t: VelocityLimits("cup", (-0.1, 0.5), (1.0, -1.0)), "lower bound 1 > upper"),
+    ],
+)
+def test_bad_constraints_raise_configuration_error(build, message):
+    with pytest.raises(ConfigurationError, match=message):
+        build(PouringTasks.build())
+
+
+def test_bad_controller_setups_raise_configuration_error(cup):
+    constraints = pouring_constraints([0, 0, 0.2], [0, 0, H])
+    with pytest.raises(ConfigurationError, match="at least one"):
+        PhaseController(cup, [])
+    with pytest.raises(
+        ConfigurationError, match="frame 'gripper'.*model frames: cup, handle, object"
+    ):
+        PhaseController(cup, constraints, VelocityLimits("gripper", (-1, 1)))
+    with pytest.raises(ConfigurationError, match="dt"):
+        PhaseController(cup, constraints, dt=0.0)
+    controller = PhaseController(cup, constraints)
+    assert controller.world_frames == {"maker"}
+    with pytest.raises(ConfigurationError, match="no constraint named 'x'.*'row0'"):
+        controller.set_task_bounds("x", 0, 1)
+
+
+def test_set_task_bounds_moves_the_goal(cup):
+    controller = PhaseController(cup, pouring_constraints([0, 0, 0.2], [0, 0, H]), dt=0.01)
+    q = configuration_from_pose(np.eye(3), MAKER.translation + [0, 0, 0.2])
+    controller.set_task_bounds("row2", 0.29, 0.31)
+    q = run(controller, cup, q, steps=1500, dt=0.01)
+    assert controller.task_values[2] == pytest.approx(0.29, abs=1e-4)
+    assert controller.constraints[2].lower_array[0] == 0.29
