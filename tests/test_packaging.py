@@ -1,0 +1,60 @@
+"""Packaging, the layering rule of DESIGN.md, and the command line."""
+
+from __future__ import annotations
+
+import ast
+import importlib.resources
+from pathlib import Path
+
+import pytest
+
+from cbmc.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNNER_LAYER = {"cli.py", "demo.py", "__main__.py"}  # may bring cbmc, robots, learners together
+
+
+def imported_packages(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_motion_frames_folder_is_installed_as_package_data():
+    folder = importlib.resources.files("motionframes")
+    assert (folder / "README.md").is_file()
+
+
+@pytest.mark.parametrize("leaf", ["robots", "learners", "motionframes"])
+def test_leaf_packages_never_import_cbmc(leaf):
+    for path in (ROOT / leaf).rglob("*.py"):
+        assert "cbmc" not in imported_packages(path), path
+
+
+def test_controller_core_imports_neither_robots_nor_learners():
+    for path in (ROOT / "cbmc").rglob("*.py"):
+        if path.name in RUNNER_LAYER:
+            continue
+        assert not imported_packages(path) & {"robots", "learners"}, path
+
+
+def test_demo_converges_and_reports(capsys):
+    assert main(["demo", "--duration", "10"]) == 0
+    out = capsys.readouterr().out
+    assert "phase 'move-above-maker' converged after" in out
+
+
+def test_unknown_solver_is_a_clear_cli_error(capsys):
+    assert main(["demo", "--solver", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("cbmc: error: unknown or uninstalled QP solver 'nope'")
+
+
+def test_solvers_lists_native_backends(capsys):
+    assert main(["solvers"]) == 0
+    assert capsys.readouterr().out.split()[:3] == ["osqp", "daqp", "proxqp"]
