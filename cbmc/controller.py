@@ -121,7 +121,8 @@ class PhaseController:
 
         self._g_lower = _finite(np.concatenate([c.lower_array for c in self.constraints]))
         self._g_upper = _finite(np.concatenate([c.upper_array for c in self.constraints]))
-        self._gain = np.concatenate([np.full(c.dim, c.gain) for c in self.constraints])
+        gain = np.concatenate([np.full(c.dim, c.gain) for c in self.constraints])
+        self._gain = None if np.all(gain == 1.0) else gain  # None: the paper's 1/s
         task_weights = np.concatenate([np.full(c.dim, c.weight) for c in self.constraints])
         weights = np.concatenate([np.full(m, self.mu), task_weights + self.mu])  # eq. 19
 
@@ -259,8 +260,11 @@ class PhaseController:
         e = self._e
         self._stack.evaluate(state, e, qp.J)
         # eqs. 17-18: l_A = g_l - e, u_A = g_u - e (times the gain, 1/s in the paper)
-        np.multiply(self._gain, self._g_lower - e, out=qp.task_lower)
-        np.multiply(self._gain, self._g_upper - e, out=qp.task_upper)
+        np.subtract(self._g_lower, e, out=qp.task_lower)
+        np.subtract(self._g_upper, e, out=qp.task_upper)
+        if self._gain is not None:
+            qp.task_lower *= self._gain
+            qp.task_upper *= self._gain
         if qp.k:
             qp.G[:] = state.jacobian(self.limits.frame)[self._hard_rows]
         if self._q_limits is not None:

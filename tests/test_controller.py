@@ -385,3 +385,27 @@ def test_set_task_bounds_moves_the_goal(cup):
     q = run(controller, cup, q, steps=1500, dt=0.01)
     assert controller.task_values[2] == pytest.approx(0.29, abs=1e-4)
     assert controller.constraints[2].lower_array[0] == 0.29
+
+
+@pytest.mark.parametrize("solver", ["daqp", "osqp"])
+@pytest.mark.parametrize("gain", [1.0, 5.0])
+def test_gain_and_weights_set_the_convergence_rate(solver, gain):
+    """One row e1.z -> g from e0: J c + eps = gain (g - e) with cost mu c^2 + (w + mu) eps^2
+    gives c = gain (g - e) (w + mu) / (w + 2 mu), so after N steps of dt,
+    e_N - g = (e0 - g) (1 - dt gain (w + mu) / (w + 2 mu))^N."""
+    cup = FloatingObject({"cup": (0, 0, 0)})
+    z_row = PouringTasks.build("cup", "maker").components("e1")[2]
+    w, mu, g, dt, steps = 2.0, 0.001, 0.25, 0.001, 600
+    controller = PhaseController(
+        cup,
+        [TaskConstraint(z_row, g, g, weight=w, gain=gain)],
+        solver=solver,
+        mu=mu,
+        solver_options={"eps_abs": 1e-10, "eps_rel": 1e-10} if solver == "osqp" else None,
+    )
+    e0 = 0.05
+    q = configuration_from_pose(np.eye(3), MAKER.translation + [0.0, 0.0, e0])
+    run(controller, cup, q, steps=steps, dt=dt)
+    rate = dt * gain * (w + mu) / (w + 2 * mu)
+    expected = g + (e0 - g) * (1.0 - rate) ** steps
+    assert controller.task_values[0] == pytest.approx(expected, abs=1e-7)

@@ -179,7 +179,16 @@ class ProxqpBackend(_DenseBackend):
 
         self._proxqp = proxqp
         self._solver = proxqp.dense.QP(qp.n, 0, qp.p + qp.k, True)
-        settings = {"eps_abs": 1e-6, "eps_primal_inf": 1e-9, "verbose": False, **options}
+        # eps_primal_inf 1e-9 (default 1e-4): fewer false "infeasible" reports on these
+        # ill-conditioned QPs (mu = 0.001 vs w_t = 1); a truly infeasible hard set then ends
+        # at max_iter, reported as a failure. 200 iterations bound a cycle; 3-7 are typical.
+        settings = {
+            "eps_abs": 1e-6,
+            "eps_primal_inf": 1e-9,
+            "max_iter": 200,
+            "verbose": False,
+            **options,
+        }
         for key, value in settings.items():
             setattr(self._solver.settings, key, value)
         self._fill()

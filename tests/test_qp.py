@@ -1,0 +1,81 @@
+"""The QP backends on the same SlackQP instances: feasible, equally optimal, honest statuses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cbmc.qp import SlackQP, SolveOutcome, make_backend
+
+BACKENDS = ["osqp", "daqp", "proxqp", "qpsolvers:osqp", "qpsolvers:proxqp"]
+TIGHT = {
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 100_000},
+    "proxqp": {"eps_abs": 1e-9},
+}
+
+
+def random_qp(rng: np.random.Generator, m: int = 7, p: int = 6, k: int = 6) -> SlackQP:
+    weights = np.concatenate([np.full(m, 1e-3), rng.uniform(0.5, 10.0, p) + 1e-3])
+    qp = SlackQP(m, p, k, weights)
+    qp.J[:] = rng.normal(size=(p, m))
+    qp.G[:] = rng.normal(size=(k, m))
+    centre = rng.uniform(-1.0, 1.0, p)
+    qp.task_lower[:] = centre - rng.uniform(0.0, 0.05, p)
+    qp.task_upper[:] = centre + rng.uniform(0.0, 0.05, p)
+    qp.hard_lower[:] = -rng.uniform(0.1, 1.0, k)
+    qp.hard_upper[:] = rng.uniform(0.1, 1.0, k)
+    qp.box_lower[:] = -rng.uniform(0.0, 2.0, m)
+    qp.box_upper[:] = rng.uniform(0.0, 2.0, m)
+    return qp
+
+
+def test_layout_views_share_storage():
+    qp = SlackQP(3, 2, 1, np.ones(5))
+    qp.J[:] = [[1, 2, 3], [4, 5, 6]]
+    qp.G[:] = [[7, 8, 9]]
+    np.testing.assert_array_equal(qp.columns, [[1, 1, 4, 7], [1, 2, 5, 8], [1, 3, 6, 9]])
+    indices, indptr = qp.csc_pattern()
+    import scipy.sparse as sp
+
+    a = sp.csc_matrix((qp.csc_data, indices, indptr), shape=(6, 5)).toarray()
+    expected = np.zeros((6, 5))
+    expected[:3, :3] = np.eye(3)
+    expected[3:5, :3], expected[3:5, 3:] = qp.J, np.eye(2)
+    expected[5, :3] = qp.G
+    np.testing.assert_array_equal(a, expected)
+    np.testing.assert_array_equal(qp.dense_rows(), expected[3:])
+
+
+def test_backends_agree_on_random_instances():
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        qp = random_qp(rng)
+        reference, outcome = make_backend("daqp", qp).solve()
+        assert outcome is SolveOutcome.SOLVED
+        assert qp.violation(reference) < 1e-6
+        best = qp.cost(reference)
+        for name in BACKENDS:
+            options = TIGHT.get(name.removeprefix("qpsolvers:"), {})
+            s, outcome = make_backend(name, qp, **options).solve()
+            assert outcome is SolveOutcome.SOLVED, name
+            assert qp.violation(s) < 1e-5, name
+            assert qp.cost(s) == pytest.approx(best, rel=1e-4, abs=1e-8), name
+
+
+@pytest.mark.parametrize(
+    "name, expected",
+    [
+        ("osqp", SolveOutcome.INFEASIBLE),
+        ("daqp", SolveOutcome.INFEASIBLE),
+        ("proxqp", SolveOutcome.FAILED),  # its infeasibility test is set strict: see backend
+    ],
+)
+def test_infeasible_hard_set_is_reported(name, expected):
+    rng = np.random.default_rng(1)
+    qp = random_qp(rng, k=7)
+    qp.G[:] = np.eye(7)
+    qp.box_upper[:] = 0.5
+    qp.hard_lower[:] = 1.0  # c_dot >= 1 and c_dot <= 0.5: no solution
+    qp.hard_upper[:] = 2.0
+    s, outcome = make_backend(name, qp).solve()
+    assert s is None and outcome is expected
