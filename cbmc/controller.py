@@ -37,6 +37,19 @@ DEFAULT_MU = 0.001
 """mu of paper 002 eq. 19: the weight of every controllable (and added to each task weight)."""
 
 
+_PROTOCOL = (
+    "nq",
+    "nv",
+    "frame_names",
+    "velocity_limits",
+    "position_limits",
+    "update",
+    "frame_pose",
+    "frame_jacobian",
+    "integrate",
+)
+
+
 def _all_finite(vector: np.ndarray) -> bool:
     """True iff no entry is NaN or +-inf (one dot product: cheaper than isfinite().all();
     an overflow of the squares, at |x| > 1e154, also counts as not finite)."""
@@ -102,6 +115,11 @@ class PhaseController:
         fallback_options: Mapping[str, Any] | None = None,
         name: str = "",
     ) -> None:
+        if not isinstance(model, KinematicModel):
+            missing = [name for name in _PROTOCOL if not hasattr(model, name)]
+            raise ConfigurationError(
+                f"{type(model).__name__} is not a KinematicModel: it lacks {', '.join(missing)}"
+            )
         if not constraints:
             raise ConfigurationError("a phase needs at least one task constraint")
         if not (math.isfinite(dt) and dt > 0):

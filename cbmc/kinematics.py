@@ -26,10 +26,6 @@ class Pose(NamedTuple):
     rotation: np.ndarray
     translation: np.ndarray
 
-    @staticmethod
-    def identity() -> Pose:
-        return Pose(np.eye(3), np.zeros(3))
-
 
 class TaskLike(Protocol):
     def evaluate(self, state: KinematicState) -> tuple[np.ndarray, np.ndarray]: ...
@@ -108,9 +104,6 @@ class KinematicState:
         if hit is None:
             hit = self.memo[key] = task.evaluate(self)
         return hit
-
-    def knows(self, frame: str) -> bool:
-        return frame == "world" or frame in self._model_frames or frame in self._world
 
     def is_model_frame(self, frame: str) -> bool:
         return frame in self._model_frames

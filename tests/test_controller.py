@@ -372,6 +372,8 @@ def test_bad_controller_setups_raise_configuration_error(cup):
         PhaseController(cup, constraints, VelocityLimits("gripper", (-1, 1)))
     with pytest.raises(ConfigurationError, match="dt"):
         PhaseController(cup, constraints, dt=0.0)
+    with pytest.raises(ConfigurationError, match="object is not a KinematicModel: it lacks nq"):
+        PhaseController(object(), constraints)
     controller = PhaseController(cup, constraints)
     assert controller.world_frames == {"maker"}
     with pytest.raises(ConfigurationError, match="no constraint named 'x'.*'row0'"):
