@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from cbmc import Observation, PhaseController, Pose, PouringTasks, TaskConstraint, VelocityLimits
+from cbmc.qp import QPBackend, SolveOutcome
 from robots import PinocchioArm, load_arm
 
 STARTS = [
@@ -73,6 +74,27 @@ def time_solver(
     return seconds, commands
 
 
+class _ZeroBackend(QPBackend):
+    """Returns s = 0 at once: timing a cycle with it gives the controller's own cost (task
+    functions, bounds, guard) without any solver."""
+
+    name = "zero"
+
+    def solve(self) -> tuple[np.ndarray, SolveOutcome]:
+        return np.zeros(self.qp.n), SolveOutcome.SOLVED
+
+
+def controller_overhead_us(arm: PinocchioArm, observations: list[Observation]) -> float:
+    controller = phase1(arm, "daqp")
+    controller.backend = _ZeroBackend(controller.qp)
+    seconds = []
+    for observation in observations:
+        start = time.perf_counter()
+        controller.compute(observation)
+        seconds.append(time.perf_counter() - start)
+    return round(float(np.median(seconds)) * 1e6, 2)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print JSON (the only output)")
@@ -108,6 +130,7 @@ def main() -> None:
             for name, s in samples.items()
         },
         "oneshot_qpsolvers_osqp_median_us": round(float(np.median(oneshot)) * 1e6, 2),
+        "controller_without_solver_median_us": controller_overhead_us(arm, observations),
         "machine": f"{platform.machine()} {platform.python_implementation()} "
         f"{platform.python_version()}",
     }
