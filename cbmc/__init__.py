@@ -8,6 +8,14 @@ from cbmc.constraints import TaskConstraint, VelocityLimits
 from cbmc.controller import DEFAULT_MU, ControllerStatus, Observation, PhaseController
 from cbmc.errors import CbmcError, ConfigurationError, SolverUnavailableError
 from cbmc.kinematics import KinematicModel, KinematicState, Pose
+from cbmc.motion_frame import (
+    BindError,
+    MotionFrame,
+    MotionFrameError,
+    PhaseSequencer,
+    compile_motion_frame,
+    load_motion_frame,
+)
 from cbmc.qp.backends import available_solvers
 from cbmc.tasks import (
     PAPER_CUP_HEIGHT_M,
@@ -21,6 +29,12 @@ from cbmc.tasks import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "BindError",
+    "MotionFrame",
+    "MotionFrameError",
+    "PhaseSequencer",
+    "compile_motion_frame",
+    "load_motion_frame",
     "DEFAULT_MU",
     "PAPER_CUP_HEIGHT_M",
     "AxisComponent",

@@ -14,6 +14,29 @@ def _demo(args: argparse.Namespace) -> int:
     return 0 if result.converged else 1
 
 
+def _validate(args: argparse.Namespace) -> int:
+    from cbmc.motion_frame import MotionFrameError, load_motion_frame
+
+    status = 0
+    for path in args.files:
+        try:
+            frame = load_motion_frame(path)
+        except MotionFrameError as exc:
+            for problem in exc.problems:
+                print(problem, file=sys.stderr)
+            status = 2
+            continue
+        params = frame.parameters()
+        defaults = sum(1 for p in params.values() if p.learn and p.value is not None)
+        print(
+            f"{path}: ok: {frame.problem}, {len(frame.objects)} objects, "
+            f"{len(frame.phases)} phases ({', '.join(p.name for p in frame.phases)}), "
+            f"{len(params)} parameters, {len(frame.placeholders)} placeholders "
+            f"({defaults} with defaults)"
+        )
+    return status
+
+
 def _solvers(args: argparse.Namespace) -> int:
     from cbmc.qp.backends import available_solvers
 
@@ -33,6 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0, help="seed of the maker position")
     demo.add_argument("--duration", type=float, default=10.0, help="time limit [s]")
     demo.set_defaults(run=_demo)
+    validate = commands.add_parser(
+        "validate", help="check motion-frame files; one line per problem, FILE:LINE:COL"
+    )
+    validate.add_argument("files", nargs="+", metavar="FILE")
+    validate.set_defaults(run=_validate)
     solvers = commands.add_parser("solvers", help="list the QP backends available here")
     solvers.set_defaults(run=_solvers)
     return parser

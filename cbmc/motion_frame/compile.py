@@ -1,0 +1,103 @@
+"""Compile a bound motion frame into phase controllers (paper 002 Sec. IV-C).
+
+Points ``<object>.<frame>`` become point features: on the controlled object they are fixed in
+the model frame that carries the object's origin (``controlled_frame``, by default the
+object's name); on any other object they are fixed in the observation frame named after that
+object, whose pose the plant reports each cycle. Only constraints with ``controlled: true``
+become QP rows; the phase's velocity limits become hard rows on the controlled origin frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from cbmc.constraints import TaskConstraint, VelocityLimits
+from cbmc.controller import PhaseController
+from cbmc.errors import ConfigurationError
+from cbmc.kinematics import KinematicModel
+from cbmc.motion_frame.spec import BindError, MotionFrame, PhaseSpec
+from cbmc.tasks import AxisComponent, PointFeature, RelativePosition
+
+
+@dataclass(frozen=True)
+class CompiledPhase:
+    """A phase ready to run: its spec, its controller and how it ends."""
+
+    spec: PhaseSpec
+    controller: PhaseController
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+
+def compile_motion_frame(
+    frame: MotionFrame,
+    model: KinematicModel,
+    controlled_frame: str | None = None,
+    solver: str = "osqp",
+    dt: float = 0.001,
+    controller_options: Mapping[str, Any] | None = None,
+) -> list[CompiledPhase]:
+    """One ``PhaseController`` per phase of a bound frame, in order."""
+    if not frame.is_bound:
+        raise BindError(
+            f"{frame.source or 'the motion frame'} has unbound placeholders: "
+            f"{', '.join(frame.placeholders)}; bind them first (frame.bind(...))"
+        )
+    controlled = frame.controlled_object
+    origin = controlled_frame or controlled.name
+    if origin not in model.frame_names:
+        raise ConfigurationError(
+            f"the model has no frame {origin!r} for the controlled object {controlled.name!r}; "
+            f"add it (e.g. arm.add_frame({origin!r}, 'tool', ...)) or pass controlled_frame; "
+            f"model frames: {', '.join(model.frame_names)}"
+        )
+    points: dict[str, PointFeature] = {}
+    vectors: dict[tuple[str, str], RelativePosition] = {}
+
+    def point(ref: str) -> PointFeature:
+        if ref not in points:
+            obj_name, frame_name = ref.split(".", 1)
+            obj = frame.object(obj_name)
+            base = origin if obj.controlled else obj.name
+            points[ref] = PointFeature(base, obj.origin_offset(frame_name))
+        return points[ref]
+
+    def axis_frame(ref: str) -> str:
+        if ref == "world":
+            return ref
+        obj = frame.object(ref.split(".", 1)[0])
+        return origin if obj.controlled else obj.name  # frames share their object's axes
+
+    compiled = []
+    for phase in frame.phases:
+        constraints = []
+        for c in phase.constraints:
+            if not c.controlled:
+                continue
+            key = (c.measure.point, c.measure.relative_to)
+            if key not in vectors:
+                vectors[key] = RelativePosition(point(key[0]), point(key[1]))
+            task = AxisComponent(vectors[key], c.measure.axis, axis_frame(c.measure.axis_frame))
+            lower, upper = c.bounds.value  # type: ignore[misc]
+            constraints.append(TaskConstraint(task, lower, upper, c.weight, c.gain, c.name))
+        v = {key: param.value for key, param in phase.velocity.items()}
+        limits = VelocityLimits(
+            origin,
+            linear=(v["min-trans-velocity"], v["max-trans-velocity"]),
+            angular=(v["min-rot-velocity"], v["max-rot-velocity"]),
+        )
+        controller = PhaseController(
+            model,
+            constraints,
+            limits,
+            solver=solver,
+            dt=dt,
+            name=phase.name,
+            **dict(controller_options or {}),
+        )
+        compiled.append(CompiledPhase(phase, controller))
+    return compiled
