@@ -10,8 +10,10 @@ from collections.abc import Sequence
 def _demo(args: argparse.Namespace) -> int:
     from cbmc.demo import run_demo
 
-    result = run_demo(solver=args.solver, seed=args.seed, duration_s=args.duration)
-    return 0 if result.converged else 1
+    result = run_demo(
+        solver=args.solver, seed=args.seed, duration_s=args.duration, frame_path=args.frame
+    )
+    return 0 if result.finished else 1
 
 
 def _validate(args: argparse.Namespace) -> int:
@@ -50,11 +52,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", required=True)
     demo = commands.add_parser(
-        "demo", help="run pouring phase 1 on the kinematic Panda and print its convergence"
+        "demo", help="run the pouring phases of pour.yaml on the kinematic Panda"
     )
     demo.add_argument("--solver", default="osqp", help="QP backend (see `cbmc solvers`)")
     demo.add_argument("--seed", type=int, default=0, help="seed of the maker position")
-    demo.add_argument("--duration", type=float, default=10.0, help="time limit [s]")
+    demo.add_argument("--duration", type=float, default=60.0, help="time limit [s]")
+    demo.add_argument("--frame", default=None, help="motion-frame file (default: pour.yaml)")
     demo.set_defaults(run=_demo)
     validate = commands.add_parser(
         "validate", help="check motion-frame files; one line per problem, FILE:LINE:COL"

@@ -1,8 +1,10 @@
-"""A controller demo on the kinematic Panda: pouring phase 1 of paper 002 (move the cup above
-the pancake maker, upright), integrated kinematically at 1 kHz, printing the convergence.
+"""The main job until the MuJoCo plant lands (issue 4): paper 002's three pouring phases
+(``motionframes/pour.yaml`` with its default bounds) run by the phase sequencer on the
+kinematic Panda at 1 kHz, printing the cup's path, its tilt and the phase timeline.
 
-This is the main job until the MuJoCo plant lands (issue 4). It imports ``robots`` and so
-belongs to the runner layer, not to the controller core.
+No liquid yet: the arm is integrated kinematically and the cup's twist (for the
+convergence test of Algorithm 1) is the commanded one, J_cup q_dot. It imports ``robots``
+and so belongs to the runner layer, not to the controller core.
 """
 
 from __future__ import annotations
@@ -11,53 +13,42 @@ import math
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TextIO
 
 import numpy as np
 
-from cbmc.constraints import TaskConstraint, VelocityLimits
-from cbmc.controller import Observation, PhaseController
+import motionframes
+from cbmc.controller import ControllerStatus, Observation
 from cbmc.kinematics import Pose
-from cbmc.tasks.pouring import PAPER_CUP_HEIGHT_M, PouringTasks
+from cbmc.motion_frame import PhaseRecord, PhaseSequencer, compile_motion_frame, load_motion_frame
 
 # A comfortable Panda configuration [rad]; the cup is attached so that it is upright here.
 START_Q = np.array([0.0, -0.4, 0.0, -2.2, 0.0, 1.8, 0.785])
-CUP_IN_HAND_M = (0.0, 0.0, 0.05)  # cup-frame origin (bottom centre) relative to the TCP
+CUP_IN_HAND_M = (0.0, 0.0, 0.05)  # cup origin (bottom centre) relative to the TCP
+MAKER = "pancakemaker"
 
 
 @dataclass(frozen=True)
 class DemoResult:
-    converged: bool
-    time_s: float
+    finished: bool
+    timeline: list[PhaseRecord]
     cycles: int
     median_cycle_us: float
-    final_e: np.ndarray
-
-
-def phase1_constraints(tasks: PouringTasks, height_m: tuple[float, float]) -> list[TaskConstraint]:
-    """Phase 1 of paper 002: cup bottom above the maker (e1), cup upright (e3)."""
-    e1x, e1y, e1z = tasks.components("e1")
-    e3x, e3y, e3z = tasks.components("e3")
-    h = PAPER_CUP_HEIGHT_M
-    return [
-        TaskConstraint(e1x, -0.01, 0.01, name="cup-bottom-over-maker-x"),
-        TaskConstraint(e1y, -0.01, 0.01, name="cup-bottom-over-maker-y"),
-        TaskConstraint(e1z, *height_m, name="cup-bottom-above-maker"),
-        TaskConstraint(e3x, -0.005, 0.005, name="cup-upright-x"),
-        TaskConstraint(e3y, -0.005, 0.005, name="cup-upright-y"),
-        TaskConstraint(e3z, 0.99 * h, h, name="cup-upright-z"),
-    ]
+    failed_cycles: int
 
 
 def run_demo(
     solver: str = "osqp",
     seed: int = 0,
-    duration_s: float = 10.0,
-    dt: float = 0.001,
-    out: TextIO = sys.stdout,
+    duration_s: float = 60.0,
+    frame_path: str | Path | None = None,
+    out: TextIO | None = None,
 ) -> DemoResult:
     from robots import load_arm
 
+    out = out or sys.stdout
+    dt = 0.001
     rng = np.random.default_rng(seed)
     arm = load_arm("panda")
     arm.update(START_Q)
@@ -65,55 +56,54 @@ def run_demo(
     arm.add_frame("cup", "tool", CUP_IN_HAND_M, rotation=tool_rotation.T)
     arm.update(START_Q)
     _, cup_start = arm.frame_pose("cup")
-    maker = Pose(np.eye(3), cup_start + np.array([*rng.uniform(-0.15, 0.15, 2), -0.25]))
-    tasks = PouringTasks.build("cup", "maker")
-    controller = PhaseController(
-        arm,
-        phase1_constraints(tasks, (0.20, 0.22)),
-        VelocityLimits("cup", linear=(-0.3, 0.3), angular=(-1.0, 1.0)),
-        solver=solver,
-        dt=dt,
-        name="move-above-maker",
-    )
-    lower = np.array([c.lower_array[0] for c in controller.constraints])
-    upper = np.array([c.upper_array[0] for c in controller.constraints])
-    print(f"maker top centre at {np.round(maker.translation, 3)} m; solver {solver}", file=out)
-    print(f"{'t [s]':>6} {'e1 [m]':>26} {'e3 [m]':>26} {'|c_dot|':>8}  status", file=out)
-    q = START_Q.copy()
-    cycle_s: list[float] = []
-    steps = int(round(duration_s / dt))
-    converged_at = math.nan
-    c_dot = np.zeros(arm.nv)
-    for step in range(steps + 1):
-        observation = Observation(q, {"maker": maker})
-        start = time.perf_counter()
-        c_dot, status = controller.compute(observation)
-        cycle_s.append(time.perf_counter() - start)
-        e = controller.task_values
-        inside = bool(np.all(e >= lower - 1e-4) and np.all(e <= upper + 1e-4))
-        if step % int(round(0.5 / dt)) == 0 or inside:
-            print(
-                f"{step * dt:6.2f} {np.array2string(e[:3], precision=3):>26} "
-                f"{np.array2string(e[3:], precision=3):>26} {np.linalg.norm(c_dot):8.3f}  "
-                f"{status.value}",
-                file=out,
-            )
-        if inside:
-            converged_at = step * dt
-            break
-        q = arm.integrate(q, c_dot, dt)
-    median_us = float(np.median(cycle_s) * 1e6)
-    result = DemoResult(
-        converged=not math.isnan(converged_at),
-        time_s=converged_at if not math.isnan(converged_at) else steps * dt,
-        cycles=len(cycle_s),
-        median_cycle_us=median_us,
-        final_e=np.array(controller.task_values),
-    )
-    verdict = "converged" if result.converged else "did not converge"
+    maker = Pose(np.eye(3), cup_start + np.array([*rng.uniform([0.08, -0.1], [0.16, 0.1]), -0.2]))
+
+    path = Path(frame_path) if frame_path else Path(str(motionframes.directory() / "pour.yaml"))
+    frame = load_motion_frame(path).bind({}, use_defaults=True)
+    sequencer = PhaseSequencer(compile_motion_frame(frame, arm, solver=solver, dt=dt), dt)
     print(
-        f"phase {controller.name!r} {verdict} after {result.time_s:.3f} s "
-        f"({result.cycles} cycles, median {median_us:.1f} us per cycle)",
+        f"{path.name} (default bounds) on the kinematic Panda, solver {solver}; "
+        f"pancake maker top centre at {np.round(maker.translation, 3)} m",
         file=out,
     )
-    return result
+    print(
+        f"{'t [s]':>6}  {'phase':<24} {'cup bottom - maker [m]':>24} {'tilt [deg]':>10} "
+        f"{'speed [m/s]':>11}",
+        file=out,
+    )
+
+    q, twist = START_Q.copy(), np.zeros(6)
+    cycle_s: list[float] = []
+    failed = 0
+    steps = int(round(duration_s / dt))
+    for step in range(steps):
+        observation = Observation(q, {MAKER: maker})
+        start = time.perf_counter()
+        c_dot, status = sequencer.step(observation, twist)
+        cycle_s.append(time.perf_counter() - start)
+        if sequencer.done:
+            break
+        failed += status is not ControllerStatus.OK
+        if step % 500 == 0:
+            rotation, position = arm.frame_pose("cup")
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, rotation[2, 2]))))
+            print(
+                f"{step * dt:6.2f}  {sequencer.current.name:<24} "
+                f"{np.array2string(position - maker.translation, precision=3):>24} "
+                f"{tilt:10.1f} {np.linalg.norm(twist[:3]):11.3f}",
+                file=out,
+            )
+        twist = arm.frame_jacobian("cup") @ c_dot
+        q = arm.integrate(q, c_dot, dt)
+    for record in sequencer.timeline:
+        end = f"{record.end_s:6.2f} s" if record.end_s is not None else "   (running)"
+        how = record.ended_by.value if record.ended_by else "did not end"
+        print(f"phase {record.name:<24} {record.start_s:6.2f} s - {end}: {how}", file=out)
+    median_us = float(np.median(cycle_s) * 1e6)
+    verdict = "all phases done" if sequencer.done else f"stopped after {duration_s:g} s"
+    print(
+        f"{verdict} ({len(cycle_s)} cycles, median {median_us:.1f} us per control cycle, "
+        f"{failed} cycles without a solution)",
+        file=out,
+    )
+    return DemoResult(sequencer.done, sequencer.timeline, len(cycle_s), median_us, failed)

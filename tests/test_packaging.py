@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import importlib.resources
+import re
 from pathlib import Path
 
 import pytest
@@ -43,10 +44,17 @@ def test_controller_core_imports_neither_robots_nor_learners():
         assert not imported_packages(path) & {"robots", "learners"}, path
 
 
-def test_demo_converges_and_reports(capsys):
-    assert main(["demo", "--duration", "10"]) == 0
+def test_demo_runs_every_pouring_phase(capsys):
+    assert main(["demo"]) == 0
     out = capsys.readouterr().out
-    assert "phase 'move-above-maker' converged after" in out
+    for phase in ("move-above-pancakemaker", "tilt-bottle-down", "tilt-bottle-back"):
+        assert re.search(rf"phase {phase} +[0-9.]+ s - +[0-9.]+ s: converged", out), out
+    assert "all phases done" in out and "0 cycles without a solution" in out
+
+
+def test_demo_that_runs_out_of_time_fails(capsys):
+    assert main(["demo", "--duration", "1"]) == 1
+    assert "stopped after 1 s" in capsys.readouterr().out
 
 
 def test_unknown_solver_is_a_clear_cli_error(capsys):
