@@ -39,6 +39,56 @@ def _validate(args: argparse.Namespace) -> int:
     return status
 
 
+def _run(args: argparse.Namespace) -> int:
+    import json
+
+    from cbmc.episode import load_bounds, run_episode, scene_for_seed
+    from cbmc.motion_frame import load_motion_frame
+
+    frame = load_motion_frame(args.frame)
+    bounds = load_bounds(args.bounds) if args.bounds else {}
+    frame = frame.bind(bounds, use_defaults=True)
+    config = scene_for_seed(args.seed, args.fill, kind=args.scene)
+    video = None
+    if args.video:
+        from cbmc.video import VideoWriter
+
+        video = VideoWriter(args.video)
+    try:
+        result = run_episode(
+            frame,
+            config,
+            solver=args.solver,
+            max_time_s=args.max_time,
+            on_step=video.on_step if video else None,
+        )
+    finally:
+        if video is not None:
+            video.close()
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(format_result(result))
+    return 0
+
+
+def format_result(result: object) -> str:
+    """A readable block for one episode."""
+    r = result
+    lines = [
+        f"scene {r.config.kind}, fill {r.config.fill:.0%}, cup start "
+        f"({r.config.cup_xy[0]:.3f}, {r.config.cup_xy[1]:.3f}) m",
+        f"poured {r.poured_ml:.1f} ml, spilled {r.spilled_ml:.1f} ml, left in cup "
+        f"{r.in_cup_ml:.1f} ml ({r.particles.total} particles of {r.particle_ml:.2f} ml)",
+        f"task time {r.task_time_s:.2f} s, success {r.success}",
+    ]
+    for record in r.timeline:
+        end = f"{record.end_s:.2f}" if record.end_s is not None else "-"
+        how = record.ended_by.value if record.ended_by else "did not end"
+        lines.append(f"  {record.name:<24} {record.start_s:6.2f} - {end:>6} s  {how}")
+    return "\n".join(lines)
+
+
 def _solvers(args: argparse.Namespace) -> int:
     from cbmc.qp.backends import available_solvers
 
@@ -64,6 +114,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     validate.add_argument("files", nargs="+", metavar="FILE")
     validate.set_defaults(run=_validate)
+    run = commands.add_parser("run", help="run one pouring episode in the MuJoCo plant")
+    run.add_argument(
+        "frame", metavar="FRAME", help="motion-frame file, e.g. motionframes/pour.yaml"
+    )
+    run.add_argument("--fill", type=float, default=0.5, help="fill of the cup (0-1)")
+    run.add_argument("--seed", type=int, default=0, help="seed of the cup's start position")
+    run.add_argument("--scene", choices=["pancake", "glass"], default="pancake")
+    run.add_argument("--bounds", help="JSON/YAML file of parameter bounds (else the defaults)")
+    run.add_argument("--solver", default="osqp")
+    run.add_argument("--max-time", type=float, default=60.0, help="time limit [s]")
+    run.add_argument("--video", help="write a headless MP4 of the episode")
+    run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.set_defaults(run=_run)
     solvers = commands.add_parser("solvers", help="list the QP backends available here")
     solvers.set_defaults(run=_solvers)
     return parser

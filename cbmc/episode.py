@@ -1,0 +1,177 @@
+"""Run one pouring episode: a scene, a bound motion frame and a seed in, a result out.
+
+The phase controllers (issue 2) are called at 1 kHz by the sequencer (issue 3) with the
+plant's observations; their joint-velocity command goes to the arm's servos and the plant
+steps 1 ms. After the last phase the arm holds still for ``settle_s`` so that liquid in flight
+lands before the particles are counted. This module brings cbmc, robots and the motion frames
+together: it belongs to the runner layer.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cbmc.controller import ControllerStatus, Observation
+from cbmc.kinematics import Pose
+from cbmc.motion_frame import MotionFrame, PhaseRecord, PhaseSequencer, compile_motion_frame
+from robots.arm import load_arm
+from robots.events import Interval, pouring_pattern_seen
+from robots.liquid import ParticleCounts
+from robots.plant import PouringPlant
+from robots.scene import SceneConfig, attach_cup, build_scene, random_cup_xy
+
+
+@dataclass
+class EpisodeResult:
+    """What an episode did, in the units of a report (ml, s)."""
+
+    config: SceneConfig
+    particles: ParticleCounts
+    particle_ml: float
+    task_time_s: float
+    finished: bool  # every phase ended before the time limit
+    timeline: list[PhaseRecord]
+    events: dict[str, list[Interval]]
+    failed_cycles: int
+    wall_time_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def poured_ml(self) -> float:
+        return self.particles.poured * self.particle_ml
+
+    @property
+    def spilled_ml(self) -> float:
+        return self.particles.spilled * self.particle_ml
+
+    @property
+    def in_cup_ml(self) -> float:
+        return self.particles.in_cup * self.particle_ml
+
+    @property
+    def success(self) -> bool:
+        """Paper 002: the lift < rotation < leaving pattern was seen and nothing spilled."""
+        return pouring_pattern_seen(self.events) and self.particles.spilled == 0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "scene": self.config.kind,
+            "fill": self.config.fill,
+            "cup_start_xy_m": list(self.config.cup_xy),
+            "poured_ml": round(self.poured_ml, 3),
+            "spilled_ml": round(self.spilled_ml, 3),
+            "in_cup_ml": round(self.in_cup_ml, 3),
+            "particle_ml": round(self.particle_ml, 4),
+            "particles": self.particles.to_dict(),
+            "task_time_s": round(self.task_time_s, 3),
+            "finished": self.finished,
+            "success": self.success,
+            "events": {
+                name: [i.to_dict() for i in intervals] for name, intervals in self.events.items()
+            },
+            "timeline": [
+                {
+                    "phase": r.name,
+                    "start_s": r.start_s,
+                    "end_s": r.end_s,
+                    "ended_by": r.ended_by.value if r.ended_by else None,
+                }
+                for r in self.timeline
+            ],
+            "failed_cycles": self.failed_cycles,
+            "wall_time_s": round(self.wall_time_s, 2),
+            **self.extra,
+        }
+
+
+def _ms(t: float | None) -> float | None:
+    return None if t is None else round(t, 3)
+
+
+def _rounded(interval: dict[str, Any]) -> dict[str, Any]:
+    return {**interval, "start_s": _ms(interval["start_s"]), "end_s": _ms(interval["end_s"])}
+
+
+def scene_for_seed(seed: int, fill: float, kind: str = "pancake") -> SceneConfig:
+    """A random reachable cup start position drawn from ``seed``."""
+    rng = np.random.default_rng(seed)
+    return SceneConfig(kind=kind, fill=fill, cup_xy=random_cup_xy(rng), seed=seed)
+
+
+def run_episode(
+    frame: MotionFrame,
+    config: SceneConfig,
+    solver: str = "osqp",
+    max_time_s: float = 60.0,
+    settle_s: float = 1.5,
+    on_step: Callable[[PouringPlant], None] | None = None,
+    recorder: Callable[[PouringPlant, np.ndarray], None] | None = None,
+) -> EpisodeResult:
+    """Run ``frame`` (bound) in the scene of ``config``. ``on_step(plant)`` is called after
+    every plant step (video frames, progress); ``recorder(plant, command)`` too."""
+    import time
+
+    wall = time.perf_counter()
+    arm = attach_cup(load_arm("panda"))  # the controller's model; also places the cup (IK)
+    plant = PouringPlant(build_scene(config, arm=arm))
+    phases = compile_motion_frame(frame, arm, solver=solver, dt=plant.dt)
+    sequencer = PhaseSequencer(phases, plant.dt)
+    target = plant.scene.target_name
+    failed = 0
+    zero = np.zeros(arm.nv)
+    steps = int(math.ceil(max_time_s / plant.dt))
+    for _ in range(steps):
+        o = plant.observe()
+        observation = Observation(o.q, {target: Pose(*o.target_pose)})
+        c_dot, status = sequencer.step(observation, o.cup_twist, plant.events.new_events())
+        if sequencer.done:
+            break
+        failed += status is not ControllerStatus.OK
+        plant.step(c_dot)
+        if recorder is not None:
+            recorder(plant, c_dot)
+        if on_step is not None:
+            on_step(plant)
+    task_time = plant.time_s
+    for _ in range(int(round(settle_s / plant.dt))):
+        plant.step(zero)
+        if recorder is not None:
+            recorder(plant, zero)
+        if on_step is not None:
+            on_step(plant)
+    plant.events.finish(plant.time_s)
+    return EpisodeResult(
+        config=config,
+        particles=plant.counts(),
+        particle_ml=plant.particle_volume_m3 * 1e6,
+        task_time_s=task_time,
+        finished=sequencer.done,
+        timeline=sequencer.timeline,
+        events=plant.events.intervals(),
+        failed_cycles=failed,
+        wall_time_s=time.perf_counter() - wall,
+    )
+
+
+def load_bounds(path: str | Path) -> dict[str, object]:
+    """Bounds for ``frame.bind`` from a JSON or YAML file: {parameter name: value}."""
+    import json
+
+    import yaml
+
+    from cbmc.errors import CbmcError
+
+    text = Path(path).read_text(encoding="utf-8")
+    try:
+        data = json.loads(text) if str(path).endswith(".json") else yaml.safe_load(text)
+    except (json.JSONDecodeError, yaml.YAMLError) as exc:
+        raise CbmcError(f"{path}: cannot read bounds ({exc})") from exc
+    if not isinstance(data, dict):
+        raise CbmcError(f"{path}: bounds must be a mapping of parameter name to value")
+    return data

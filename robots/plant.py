@@ -1,0 +1,205 @@
+"""The MuJoCo pouring plant at 1 kHz: step with joint-velocity commands, read sensors,
+classify the liquid and detect events online.
+
+``PouringPlant(build_scene(config))``; each cycle: ``observe()`` -> ``step(q_dot)``. The
+arm's ``intvelocity`` servos track the commanded joint velocities [rad/s].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from robots.events import EventDetectors, StepSignals
+from robots.liquid import ParticleClassifier, ParticleCounts, TargetRegion
+from robots.scene import CUP_FRAME, SUPPORT_GAP_M, TABLE_TOP_M, BuiltScene
+
+
+@dataclass(frozen=True)
+class PlantObservation:
+    """One cycle's measurements (SI; poses as (R, p), twists [v; omega] in world axes)."""
+
+    time_s: float
+    q: np.ndarray  # arm joint angles [rad]
+    q_dot: np.ndarray  # arm joint velocities [rad/s]
+    cup_pose: tuple[np.ndarray, np.ndarray]
+    cup_twist: np.ndarray  # (6,) [m/s, rad/s] of the cup origin
+    target_pose: tuple[np.ndarray, np.ndarray]  # the maker's or the glass's top centre
+    wrist_force: np.ndarray  # (3,) [N] on the cup site, site axes
+    wrist_torque: np.ndarray  # (3,) [N m]
+    scale_force: np.ndarray | None  # (3,) [N] under the glass (glass scene only)
+
+
+ROTATION_THRESHOLD_RAD_S = 0.3
+
+
+class PouringPlant:
+    """A scene's model and data, with the liquid's bookkeeping and the event detectors."""
+
+    def __init__(self, scene: BuiltScene) -> None:
+        self.scene = scene
+        m = self.model = scene.model
+        self.data = mujoco.MjData(m)
+        self.dt = float(m.opt.timestep)
+        joints = [m.joint(name) for name in scene.arm_joint_names]
+        self._arm_qpos = np.array([j.qposadr[0] for j in joints])
+        self._arm_dof = np.array([j.dofadr[0] for j in joints])
+        self._actuators = np.array([m.actuator(name).id for name in scene.arm_joint_names])
+        n = len(scene.particle_start)
+        self.n_particles = n
+        first = m.joint("particle0-x").qposadr[0] if n else 0
+        self._particle_qpos = slice(first, first + 3 * n)
+        first_dof = m.joint("particle0-x").dofadr[0] if n else 0
+        self._particle_dof = slice(first_dof, first_dof + 3 * n)
+        self._cup_site = m.site(CUP_FRAME).id
+        self._target_site = m.site(scene.target_name).id
+        self._sensor = {
+            name: (m.sensor(name).adr[0], m.sensor(name).dim[0])
+            for name in ("wrist-force", "wrist-torque", "scale-force")
+            if _has(m, mujoco.mjtObj.mjOBJ_SENSOR, name)
+        }
+        cfg = scene.config
+        self._cup_outer_radius = cfg.cup.radius + cfg.cup.wall
+        self._cup_height = cfg.cup.height
+        # (top height [m], centre xy, radius or None for the whole table)
+        self._surfaces: list[tuple[float, tuple[float, float], float | None]] = [
+            (TABLE_TOP_M, (0.0, 0.0), None)
+        ]
+        if cfg.kind == "pancake":
+            self._surfaces.append((TABLE_TOP_M + cfg.maker_height, cfg.target_xy, cfg.maker_radius))
+        self.capacity_m3 = cfg.cup.capacity_m3
+        self.particle_volume_m3 = scene.particle_volume_m3
+        self.reset()
+        if cfg.kind == "pancake":
+            top = cfg.maker_height
+            region = TargetRegion(
+                cfg.target_xy, cfg.maker_radius, top - 0.005, top + 6 * cfg.liquid.radius
+            )
+        else:
+            region = TargetRegion(cfg.target_xy, cfg.glass_radius, 0.02, 0.02 + cfg.glass_height)
+        self.classifier = ParticleClassifier(
+            n, cfg.cup.radius, cfg.cup.height, cfg.liquid.radius, region
+        )
+        # Tilting faster than 0.3 rad/s is a rotation: while phase 1 carries the cup within
+        # its upright band (+-2.7 deg) it tilts at up to ~0.22 rad/s (docs/plant.md).
+        self.events = EventDetectors(self.dt, rotation_threshold_rad_s=ROTATION_THRESHOLD_RAD_S)
+        self.signals = self._signals()
+
+    def reset(self) -> None:
+        """Back to the start: the arm holding the cup on the table, the liquid at rest in it."""
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[self._arm_qpos] = self.scene.q0
+        d.act[self._actuators] = self.scene.q0  # the servos hold the start configuration
+        mujoco.mj_forward(self.model, d)
+
+    # -- measurements ---------------------------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    def particle_positions(self) -> np.ndarray:
+        """(N, 3) world positions [m] (slide joints: start + displacement)."""
+        return self.scene.particle_start + self.data.qpos[self._particle_qpos].reshape(-1, 3)
+
+    def particle_velocities(self) -> np.ndarray:
+        return self.data.qvel[self._particle_dof].reshape(-1, 3)
+
+    def cup_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.data
+        return d.site_xmat[self._cup_site].reshape(3, 3).copy(), d.site_xpos[self._cup_site].copy()
+
+    def cup_twist(self) -> np.ndarray:
+        """[v; omega] of the cup origin in world axes [m/s, rad/s]."""
+        res = np.zeros(6)
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._cup_site, res, 0
+        )
+        return np.concatenate([res[3:], res[:3]])
+
+    def target_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        d = self.data
+        return (
+            d.site_xmat[self._target_site].reshape(3, 3).copy(),
+            d.site_xpos[self._target_site].copy(),
+        )
+
+    def cup_supported(self) -> bool:
+        """True while the cup stands on a surface: its lowest point [m] is within
+        ``SUPPORT_GAP_M`` above the table, or above the maker's top where it is over it.
+        (Geometric, because the held cup hovers 1 mm above the table at the start.)"""
+        rotation, origin = self.cup_pose()
+        axis = rotation[:, 2]
+        spread = self._cup_outer_radius * math.sqrt(max(0.0, 1.0 - axis[2] ** 2))
+        bottom = origin[2] - spread
+        top = origin[2] + self._cup_height * axis[2] - spread
+        lowest = min(bottom, top)
+        for height, centre, radius in self._surfaces:
+            if radius is not None and math.dist(origin[:2], centre) > radius + spread:
+                continue
+            if lowest - height <= SUPPORT_GAP_M:
+                return True
+        return False
+
+    def sensor(self, name: str) -> np.ndarray | None:
+        if name not in self._sensor:
+            return None
+        adr, dim = self._sensor[name]
+        return self.data.sensordata[adr : adr + dim].copy()
+
+    def observe(self) -> PlantObservation:
+        d = self.data
+        return PlantObservation(
+            time_s=self.time_s,
+            q=d.qpos[self._arm_qpos].copy(),
+            q_dot=d.qvel[self._arm_dof].copy(),
+            cup_pose=self.cup_pose(),
+            cup_twist=self.cup_twist(),
+            target_pose=self.target_pose(),
+            wrist_force=self.sensor("wrist-force"),
+            wrist_torque=self.sensor("wrist-torque"),
+            scale_force=self.sensor("scale-force"),
+        )
+
+    def counts(self) -> ParticleCounts:
+        return self.classifier.counts()
+
+    def ml(self, particles: int) -> float:
+        """Nominal volume [ml] of a number of particles."""
+        return particles * self.particle_volume_m3 * 1e6
+
+    # -- stepping -------------------------------------------------------------------------------
+    def step(self, q_dot: np.ndarray) -> None:
+        """Command joint velocities [rad/s] for one step (dt = 1 ms) and advance."""
+        d = self.data
+        d.ctrl[self._actuators] = q_dot
+        mujoco.mj_step(self.model, d)
+        rotation, origin = self.cup_pose()
+        self.classifier.update(
+            self.particle_positions(), self.particle_velocities(), rotation, origin
+        )
+        self.signals = self._signals()
+        self.events.update(self.time_s, self.signals)
+
+    def tilt_rate(self) -> float:
+        """How fast the cup tilts [rad/s]: its angular speed about horizontal-ish axes, i.e.
+        without the spin about its own (symmetry) axis, which pours nothing."""
+        omega = self.cup_twist()[3:]
+        axis = self.data.site_xmat[self._cup_site].reshape(3, 3)[:, 2]
+        return float(np.linalg.norm(omega - (omega @ axis) * axis))
+
+    def _signals(self) -> StepSignals:
+        counts = self.classifier.counts()
+        return StepSignals(
+            cup_supported=self.cup_supported(),
+            cup_angular_speed=self.tilt_rate(),
+            in_cup=counts.in_cup,
+            landed=counts.landed,
+        )
+
+
+def _has(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> bool:
+    return mujoco.mj_name2id(model, kind, name) >= 0

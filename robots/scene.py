@@ -1,0 +1,325 @@
+"""The pouring scenes: table, Panda, the cup held in the hand with its particle liquid, and a
+target (the pancake maker of paper 002, or a glass on a scale). Built with ``mujoco.MjSpec``
+on the arm of ``robots.mujoco_arm`` (same URDF as Pinocchio). Calibration: docs/plant.md.
+
+World: z up, the table top at z = 0, the arm's base at the origin. The cup is fixed to the
+hand's TCP in a side grasp (``CUP_IN_TOOL``); its origin is its bottom centre.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from robots.arm import PinocchioArm, load_arm
+from robots.ik import place_upright
+from robots.mujoco_arm import arm_spec
+
+TABLE_TOP_M = 0.0
+CUP_FRAME = "cup"
+# Side grasp: cup z = -tool x, cup x = tool z; the cup axis 5 cm beyond the TCP, grasped at
+# mid-height. One place owns this transform: both Pinocchio and MuJoCo take it from here.
+CUP_IN_TOOL_ROTATION = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+CUP_IN_TOOL_TRANSLATION = np.array([0.054, 0.0, 0.05])
+# A configuration with the hand horizontal and the TCP pointing along +x (IK start guess).
+SIDE_GRASP_GUESS = np.array([1.274, -1.25, -2.26, -2.514, 2.088, 2.244, 0.109])
+
+# contact parameters (docs/plant.md): stiff contacts for 6 mm spheres; priorities decide
+# whose condim/friction a contact takes.
+STIFF_SOLREF = (0.002, 1.0)
+SUPPORT_GAP_M = 0.003
+"""The cup counts as supported while its lowest point is within this of a surface [m]."""
+
+
+@dataclass(frozen=True)
+class CupGeometry:
+    """Paper 002's cup: radius 5 cm, height 10.8 cm; thin walls of ``walls`` boxes."""
+
+    radius: float = 0.05  # [m], inner
+    height: float = 0.108  # [m]
+    wall: float = 0.004  # [m]
+    floor: float = 0.004  # [m]
+    walls: int = 16
+    mass: float = 0.12  # [kg]
+
+    @property
+    def capacity_m3(self) -> float:
+        return math.pi * self.radius**2 * self.height
+
+
+@dataclass(frozen=True)
+class LiquidSpec:
+    """Spheres of radius ``radius`` [m], ``mass`` [kg] each, with 3 slide joints."""
+
+    radius: float = 0.0056  # 356 particles fill the cup (<= ~400 keeps the loop fast)
+    mass: float = 0.001
+    gap: float = 0.0004  # [m] between neighbours in the starting lattice
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """What varies between episodes: the scene kind, the fill, the cup's start position."""
+
+    kind: str = "pancake"  # "pancake" | "glass"
+    fill: float = 0.5  # fraction of the cup's height filled with particles
+    cup_xy: tuple[float, float] = (0.45, -0.2)  # [m] start position of the cup on the table
+    target_xy: tuple[float, float] = (0.55, 0.15)  # [m] maker or glass centre
+    maker_radius: float = 0.10
+    maker_height: float = 0.02
+    glass_radius: float = 0.04
+    glass_height: float = 0.12
+    cup: CupGeometry = field(default_factory=CupGeometry)
+    liquid: LiquidSpec = field(default_factory=LiquidSpec)
+    seed: int = 0  # jitter of the starting lattice
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("pancake", "glass"):
+            raise ValueError(f"scene kind {self.kind!r}: use 'pancake' or 'glass'")
+        if not 0.0 <= self.fill <= 1.0:
+            raise ValueError(f"fill {self.fill} must be in [0, 1] (fraction of the cup height)")
+
+
+# random reachable start positions of the cup, by seed (checked by IK when the scene is built)
+START_REGION = ((0.35, -0.35), (0.55, -0.10))
+
+
+def random_cup_xy(rng: np.random.Generator) -> tuple[float, float]:
+    (x0, y0), (x1, y1) = START_REGION
+    return float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
+
+
+def lattice_in_cup(cup: CupGeometry, liquid: LiquidSpec, fill: float) -> np.ndarray:
+    """Particle centres [m] in cup coordinates: the first ``round(fill * full)`` points of a
+    lattice that fills the cup layer by layer from the floor (square pitch 2 r + gap, every
+    other layer offset by half a pitch), so that they fill about ``fill`` of its height."""
+    r, pitch = liquid.radius, 2 * liquid.radius + liquid.gap
+    reach = cup.radius - r - liquid.gap
+    points = []
+    layer = 0
+    z = cup.floor + r + liquid.gap
+    while z + r <= cup.height:
+        shift = 0.5 * pitch * (layer % 2)
+        n = int(reach // pitch) + 1
+        ring = [
+            (i * pitch + shift, j * pitch + shift)
+            for i in range(-n, n + 1)
+            for j in range(-n, n + 1)
+        ]
+        ring.sort(key=lambda xy: math.hypot(*xy))  # a partial layer fills from the centre
+        points += [(x, y, z) for x, y in ring if math.hypot(x, y) <= reach]
+        layer += 1
+        z += pitch
+    count = int(round(fill * len(points)))
+    return np.array(points[:count], dtype=float).reshape(-1, 3)
+
+
+def full_cup_particles(cup: CupGeometry, liquid: LiquidSpec) -> int:
+    """How many particles a full cup holds: a full cup is the cup's capacity."""
+    return len(lattice_in_cup(cup, liquid, 1.0))
+
+
+def particle_volume_m3(cup: CupGeometry, liquid: LiquidSpec) -> float:
+    """Nominal volume of one particle [m^3]: capacity / particles of a full cup."""
+    return cup.capacity_m3 / full_cup_particles(cup, liquid)
+
+
+def attach_cup(arm: PinocchioArm) -> PinocchioArm:
+    """Add the cup frame to a Pinocchio arm exactly where the MuJoCo scene holds it."""
+    arm.add_frame(CUP_FRAME, "tool", CUP_IN_TOOL_TRANSLATION, rotation=CUP_IN_TOOL_ROTATION)
+    return arm
+
+
+@dataclass
+class BuiltScene:
+    """A compiled scene and the indices the plant needs."""
+
+    config: SceneConfig
+    model: mujoco.MjModel
+    q0: np.ndarray  # arm start configuration [rad]
+    particle_start: np.ndarray  # (N, 3) world positions at rest in the cup [m]
+    particle_volume_m3: float
+    target_name: str  # "pancakemaker" or "glass": the observation frame of the target
+    arm_joint_names: tuple[str, ...] = ()
+
+
+def _cup_walls(
+    body: mujoco.MjsBody,
+    cup: CupGeometry,
+    name: str,
+    rgba: list[float],
+    contype: int = 1,
+    **contact: object,
+) -> None:
+    """A floor disk and ``cup.walls`` thin boxes around the axis of ``body`` (its z)."""
+    floor = body.add_geom(
+        name=f"{name}-floor",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[cup.radius + cup.wall, cup.floor / 2, 0],
+        pos=[0, 0, cup.floor / 2],
+        rgba=rgba,
+        contype=contype,
+        conaffinity=contype,
+    )
+    geoms = [floor]
+    half_width = (cup.radius + cup.wall) * math.tan(math.pi / cup.walls) + 0.001
+    for k in range(cup.walls):
+        angle = 2 * math.pi * k / cup.walls
+        radius = cup.radius + cup.wall / 2
+        geoms.append(
+            body.add_geom(
+                name=f"{name}-wall{k}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[cup.wall / 2, half_width, cup.height / 2],
+                pos=[radius * math.cos(angle), radius * math.sin(angle), cup.height / 2],
+                quat=[math.cos(angle / 2), 0, 0, math.sin(angle / 2)],
+                rgba=rgba,
+                contype=contype,
+                conaffinity=contype,
+            )
+        )
+    for geom in geoms:
+        for key, value in contact.items():
+            setattr(geom, key, value)
+
+
+def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltScene:
+    """Compile the scene of ``config``; the arm starts holding the cup upright on the table."""
+    arm = arm or attach_cup(load_arm("panda"))
+    cup, liquid = config.cup, config.liquid
+    start = np.array([*config.cup_xy, TABLE_TOP_M + 0.001])
+    q0 = place_upright(arm, CUP_FRAME, start, SIDE_GRASP_GUESS)
+    arm.update(q0)
+    cup_rotation, cup_origin = arm.frame_pose(CUP_FRAME)
+
+    spec = arm_spec("panda")
+    spec.option.timestep = 0.001
+    spec.option.solver = mujoco.mjtSolver.mjSOL_CG
+    spec.compiler.degree = False
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 720
+    world = spec.worldbody
+    world.add_light(pos=[0.4, 0.0, 2.0], dir=[0, 0, -1], castshadow=False)
+    table = world.add_geom(
+        name="table",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.8, 0.9, 0.02],
+        pos=[0.4, 0.0, TABLE_TOP_M - 0.02],
+        rgba=[0.75, 0.7, 0.62, 1],
+    )
+    table.priority, table.condim, table.friction = 2, 3, [1.0, 0.005, 0.0001]
+    table.solref = list(STIFF_SOLREF)
+
+    hand = spec.body("panda_hand_tcp")
+    cup_body = hand.add_body(
+        name=CUP_FRAME, pos=list(CUP_IN_TOOL_TRANSLATION), quat=_quat(CUP_IN_TOOL_ROTATION)
+    )
+    cup_body.gravcomp = 1.0
+    cup_body.add_site(name=CUP_FRAME, pos=[0, 0, 0])
+    _cup_walls(cup_body, cup, CUP_FRAME, [0.85, 0.85, 0.95, 0.35])
+    for geom in spec.geoms:
+        if geom.name.startswith(f"{CUP_FRAME}-"):
+            geom.mass = cup.mass / (cup.walls + 1)
+    spec.add_sensor(
+        name="wrist-force",
+        type=mujoco.mjtSensor.mjSENS_FORCE,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname=CUP_FRAME,
+    )
+    spec.add_sensor(
+        name="wrist-torque",
+        type=mujoco.mjtSensor.mjSENS_TORQUE,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname=CUP_FRAME,
+    )
+
+    tx, ty = config.target_xy
+    if config.kind == "pancake":
+        target_name = "pancakemaker"
+        maker = world.add_body(name=target_name, pos=[tx, ty, TABLE_TOP_M])
+        plate = maker.add_geom(
+            name=target_name,
+            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+            size=[config.maker_radius, config.maker_height / 2, 0],
+            pos=[0, 0, config.maker_height / 2],
+            rgba=[0.2, 0.2, 0.22, 1],
+        )
+        plate.priority, plate.condim, plate.friction = 3, 3, [1.5, 0.01, 0.001]
+        plate.solref = list(STIFF_SOLREF)
+        maker.add_site(name=target_name, pos=[0, 0, config.maker_height])
+    else:
+        target_name = "glass"
+        scale = world.add_body(name="scale", pos=[tx, ty, TABLE_TOP_M])
+        scale.add_geom(
+            name="scale",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.07, 0.07, 0.01],
+            pos=[0, 0, 0.01],
+            rgba=[0.3, 0.3, 0.3, 1],
+        )
+        glass = scale.add_body(name=target_name, pos=[0, 0, 0.02])
+        glass_geometry = CupGeometry(
+            radius=config.glass_radius,
+            height=config.glass_height,
+            wall=0.003,
+            floor=0.004,
+            walls=16,
+            mass=0.15,
+        )
+        _cup_walls(
+            glass,
+            glass_geometry,
+            target_name,
+            [0.8, 0.9, 1.0, 0.3],
+            priority=3,
+            condim=3,
+            friction=[0.6, 0.005, 0.0001],
+            solref=list(STIFF_SOLREF),
+        )
+        glass.add_site(name="glass-base", pos=[0, 0, 0])
+        glass.add_site(name=target_name, pos=[0, 0, config.glass_height])
+        spec.add_sensor(
+            name="scale-force",
+            type=mujoco.mjtSensor.mjSENS_FORCE,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname="glass-base",
+        )
+
+    rng = np.random.default_rng(config.seed)
+    local = lattice_in_cup(cup, liquid, config.fill)
+    local = local + rng.uniform(-0.2, 0.2, local.shape) * liquid.gap
+    particle_start = local @ cup_rotation.T + cup_origin
+    for i, position in enumerate(particle_start):
+        body = world.add_body(name=f"particle{i}", pos=list(position))
+        for axis, name in ((1, 0, 0), "x"), ((0, 1, 0), "y"), ((0, 0, 1), "z"):
+            body.add_joint(
+                name=f"particle{i}-{name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis)
+            )
+        sphere = body.add_geom(
+            name=f"particle{i}",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[liquid.radius, 0, 0],
+            mass=liquid.mass,
+            rgba=[0.95, 0.8, 0.35, 1],
+        )
+        sphere.priority, sphere.condim = 1, 1
+        sphere.solref = list(STIFF_SOLREF)
+    world.add_camera(name="pour", pos=[0.15, 1.05, 0.55], xyaxes=[-1, 0.1, 0, -0.05, -0.45, 1])
+    model = spec.compile()
+    return BuiltScene(
+        config=config,
+        model=model,
+        q0=q0,
+        particle_start=particle_start,
+        particle_volume_m3=particle_volume_m3(cup, liquid),
+        target_name=target_name,
+        arm_joint_names=tuple(f"panda_joint{i}" for i in range(1, 8)),
+    )
+
+
+def _quat(rotation: np.ndarray) -> list[float]:
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.asarray(rotation, dtype=float).ravel())
+    return quat.tolist()
