@@ -12,7 +12,13 @@ import pytest
 from cbmc.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNNER_LAYER = {"cli.py", "demo.py", "__main__.py"}  # may bring cbmc, robots, learners together
+RUNNER_LAYER = {
+    "cli.py",
+    "demo.py",
+    "__main__.py",
+    "episode.py",
+    "video.py",
+}  # may bring cbmc, robots, learners together
 
 
 def imported_packages(path: Path) -> set[str]:
