@@ -41,6 +41,10 @@ def _validate(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     import json
+    import os
+
+    if args.video:  # MuJoCo picks its OpenGL backend when first imported: headless EGL
+        os.environ.setdefault("MUJOCO_GL", "egl")
 
     from cbmc.episode import load_bounds, run_episode, scene_for_seed
     from cbmc.motion_frame import load_motion_frame
@@ -89,6 +93,40 @@ def format_result(result: object) -> str:
     return "\n".join(lines)
 
 
+def _view(args: argparse.Namespace) -> int:
+    import os
+
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        print(
+            "cbmc: error: no display here (DISPLAY is not set); the interactive viewer needs "
+            "one. Use `cbmc run ... --video out.mp4` for a headless video.",
+            file=sys.stderr,
+        )
+        return 2
+    import time
+
+    import mujoco.viewer
+
+    from cbmc.episode import run_episode, scene_for_seed
+    from cbmc.motion_frame import load_motion_frame
+
+    frame = load_motion_frame(args.frame).bind({}, use_defaults=True)
+    config = scene_for_seed(args.seed, args.fill, kind=args.scene)
+    viewer = None
+
+    def show(plant: object) -> None:
+        nonlocal viewer
+        if viewer is None:
+            viewer = mujoco.viewer.launch_passive(plant.model, plant.data)
+        if plant.data.time % 0.02 < plant.dt:  # ~50 Hz redraws, close to real time
+            viewer.sync()
+            time.sleep(0.01)
+
+    result = run_episode(frame, config, solver=args.solver, on_step=show)
+    print(format_result(result))
+    return 0
+
+
 def _solvers(args: argparse.Namespace) -> int:
     from cbmc.qp.backends import available_solvers
 
@@ -127,6 +165,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--video", help="write a headless MP4 of the episode")
     run.add_argument("--json", action="store_true", help="print one JSON object")
     run.set_defaults(run=_run)
+    view = commands.add_parser("view", help="run an episode in the interactive MuJoCo viewer")
+    view.add_argument("frame", metavar="FRAME")
+    view.add_argument("--fill", type=float, default=0.5)
+    view.add_argument("--seed", type=int, default=0)
+    view.add_argument("--scene", choices=["pancake", "glass"], default="pancake")
+    view.add_argument("--solver", default="osqp")
+    view.set_defaults(run=_view)
     solvers = commands.add_parser("solvers", help="list the QP backends available here")
     solvers.set_defaults(run=_solvers)
     return parser

@@ -122,14 +122,13 @@ def run_episode(
     plant = PouringPlant(build_scene(config, arm=arm))
     phases = compile_motion_frame(frame, arm, solver=solver, dt=plant.dt)
     sequencer = PhaseSequencer(phases, plant.dt)
-    target = plant.scene.target_name
+    frames = {plant.scene.target_name: Pose(*plant.target_pose())}  # fixed to the world
     failed = 0
     zero = np.zeros(arm.nv)
     steps = int(math.ceil(max_time_s / plant.dt))
     for _ in range(steps):
-        o = plant.observe()
-        observation = Observation(o.q, {target: Pose(*o.target_pose)})
-        c_dot, status = sequencer.step(observation, o.cup_twist, plant.events.new_events())
+        observation = Observation(plant.arm_q(), frames)
+        c_dot, status = sequencer.step(observation, plant.cup_twist(), plant.events.new_events())
         if sequencer.done:
             break
         failed += status is not ControllerStatus.OK
@@ -145,7 +144,7 @@ def run_episode(
             recorder(plant, zero)
         if on_step is not None:
             on_step(plant)
-    plant.events.finish(plant.time_s)
+    plant.events.finish(plant.time_s + plant.dt)  # a step at t covers [t, t + dt)
     return EpisodeResult(
         config=config,
         particles=plant.counts(),

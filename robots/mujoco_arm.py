@@ -5,7 +5,8 @@ MuJoCo reads the URDF once a ``<mujoco><compiler .../></mujoco>`` block is injec
 discarded, static bodies kept so that every URDF link is a body. Joints that Pinocchio locks
 (the Panda's fingers) are deleted here, which fixes them at 0 as in ``robots.load_arm``.
 Arm links get gravity compensation and velocity-resolved ``intvelocity`` actuators
-(an integrated position servo: the command is a joint velocity [rad/s]).
+(an integrated position servo: the command is a joint velocity [rad/s]). The arm's geoms
+collide with nothing: only the cup, the liquid and the scene do.
 """
 
 from __future__ import annotations
@@ -16,6 +17,8 @@ from dataclasses import dataclass
 import mujoco
 
 from robots.urdf import ARMS, arm_urdf
+
+ARM_CONTYPE = 2
 
 
 @dataclass(frozen=True)
@@ -28,7 +31,7 @@ class ServoGains:
 
 def arm_spec(name: str = "panda", gains: ServoGains | None = None) -> mujoco.MjSpec:
     """An ``MjSpec`` of the arm (bodies named as the URDF links), with actuators named
-    after the joints. The arm's geoms do not collide (the cup and liquid do)."""
+    after the joints."""
     description = ARMS[name]
     path = arm_urdf(name)
     meshdir = path.parent.parent / "meshes" / "collision"
@@ -52,8 +55,11 @@ def arm_spec(name: str = "panda", gains: ServoGains | None = None) -> mujoco.MjS
         if body.name != "world":
             body.gravcomp = 1.0
     for geom in spec.geoms:
-        geom.contype = 0
-        geom.conaffinity = 0
+        if geom.contype or geom.conaffinity:
+            # a collision mesh: keep it (discardvisual drops geoms that collide with nothing
+            # at all) and draw it, but let it collide with nothing: contype bit 2 is no
+            # other geom's conaffinity
+            geom.contype, geom.conaffinity = ARM_CONTYPE, 0
     for joint, kp in zip(joints, gains.kp, strict=True):
         actuator = spec.add_actuator(name=joint.name, target=joint.name)
         actuator.trntype = mujoco.mjtTrn.mjTRN_JOINT

@@ -45,8 +45,8 @@ class PouringPlant:
         self.data = mujoco.MjData(m)
         self.dt = float(m.opt.timestep)
         joints = [m.joint(name) for name in scene.arm_joint_names]
-        self._arm_qpos = np.array([j.qposadr[0] for j in joints])
-        self._arm_dof = np.array([j.dofadr[0] for j in joints])
+        self._arm_qpos = _as_slice([j.qposadr[0] for j in joints])
+        self._arm_dof = _as_slice([j.dofadr[0] for j in joints])
         self._actuators = np.array([m.actuator(name).id for name in scene.arm_joint_names])
         n = len(scene.particle_start)
         self.n_particles = n
@@ -95,11 +95,19 @@ class PouringPlant:
         d.qpos[self._arm_qpos] = self.scene.q0
         d.act[self._actuators] = self.scene.q0  # the servos hold the start configuration
         mujoco.mj_forward(self.model, d)
+        rotation = d.site_xmat[self._target_site].reshape(3, 3).copy()
+        position = d.site_xpos[self._target_site].copy()
+        rotation.flags.writeable = position.flags.writeable = False
+        self._target_pose = (rotation, position)
 
     # -- measurements ---------------------------------------------------------------------------
     @property
     def time_s(self) -> float:
         return float(self.data.time)
+
+    def arm_q(self) -> np.ndarray:
+        """Arm joint angles [rad] (a copy)."""
+        return self.data.qpos[self._arm_qpos].copy()
 
     def particle_positions(self) -> np.ndarray:
         """(N, 3) world positions [m] (slide joints: start + displacement)."""
@@ -154,7 +162,7 @@ class PouringPlant:
         d = self.data
         return PlantObservation(
             time_s=self.time_s,
-            q=d.qpos[self._arm_qpos].copy(),
+            q=self.arm_q(),
             q_dot=d.qvel[self._arm_dof].copy(),
             cup_pose=self.cup_pose(),
             cup_twist=self.cup_twist(),
@@ -199,6 +207,13 @@ class PouringPlant:
             in_cup=counts.in_cup,
             landed=counts.landed,
         )
+
+
+def _as_slice(indices: list[int]) -> slice | np.ndarray:
+    """Consecutive indices as a slice (a view, no gather), else an index array."""
+    if indices == list(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return np.asarray(indices)
 
 
 def _has(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> bool:

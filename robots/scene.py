@@ -153,7 +153,8 @@ def _cup_walls(
     contype: int = 1,
     **contact: object,
 ) -> None:
-    """A floor disk and ``cup.walls`` thin boxes around the axis of ``body`` (its z)."""
+    """A floor disk and ``cup.walls`` thin boxes around the axis of ``body`` (its z), of
+    total mass ``cup.mass``."""
     floor = body.add_geom(
         name=f"{name}-floor",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
@@ -181,6 +182,7 @@ def _cup_walls(
             )
         )
     for geom in geoms:
+        geom.mass = cup.mass / len(geoms)
         for key, value in contact.items():
             setattr(geom, key, value)
 
@@ -219,9 +221,6 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
     cup_body.gravcomp = 1.0
     cup_body.add_site(name=CUP_FRAME, pos=[0, 0, 0])
     _cup_walls(cup_body, cup, CUP_FRAME, [0.85, 0.85, 0.95, 0.35])
-    for geom in spec.geoms:
-        if geom.name.startswith(f"{CUP_FRAME}-"):
-            geom.mass = cup.mass / (cup.walls + 1)
     spec.add_sensor(
         name="wrist-force",
         type=mujoco.mjtSensor.mjSENS_FORCE,

@@ -1,0 +1,81 @@
+"""Benchmark of the MuJoCo plant: plant-only against closed-loop steps per second.
+
+Closed loop is ``cbmc.episode.run_episode`` on the three pouring phases of
+``motionframes/pour.yaml`` (default bounds): each step = observe + sequencer/controller +
+plant step (1 ms) with particle bookkeeping and event detection. Plant-only replays the very
+commands the closed loop sent, open loop, on a fresh copy of the same scene, so both see the
+same motion and contacts and the ratio isolates what control costs (a constant command would
+pour nothing and step faster). Both run in this process. Prints one JSON object.
+
+    python benchmarks/plant.py --json --particles 150 [--solver daqp]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+import motionframes
+from cbmc import load_motion_frame
+from cbmc.episode import run_episode
+from robots.plant import PouringPlant
+from robots.scene import SceneConfig, build_scene, full_cup_particles
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--particles", type=int, default=150)
+    parser.add_argument("--seconds", type=float, default=12.0, help="simulated time")
+    parser.add_argument("--solver", default="osqp")
+    args = parser.parse_args()
+
+    base = SceneConfig()
+    fill = min(1.0, args.particles / full_cup_particles(base.cup, base.liquid))
+    config = SceneConfig(fill=fill, cup_xy=(0.45, -0.2))
+    frame = load_motion_frame(motionframes.directory() / "pour.yaml").bind({}, use_defaults=True)
+
+    commands: list[np.ndarray] = []
+    start = time.perf_counter()
+    result = run_episode(
+        frame,
+        config,
+        solver=args.solver,
+        max_time_s=args.seconds,
+        settle_s=0.0,
+        recorder=lambda plant, c: commands.append(c.copy()),
+    )
+    closed_s = time.perf_counter() - start
+
+    replay = PouringPlant(build_scene(config))
+    start = time.perf_counter()
+    for c_dot in commands:
+        replay.step(c_dot)
+    plant_s = time.perf_counter() - start
+
+    steps = len(commands)
+    closed, plant_only = steps / closed_s, steps / plant_s
+    print(
+        json.dumps(
+            {
+                "particles": result.particles.total,
+                "solver": args.solver,
+                "steps": steps,
+                "plant_steps_per_s": round(plant_only, 1),
+                "closed_loop_steps_per_s": round(closed, 1),
+                "overhead_ratio": round(closed / plant_only, 3),
+                "control_us_per_step": round((closed_s - plant_s) / steps * 1e6, 1),
+                "phases_reached": [r.name for r in result.timeline],
+                "poured_particles": result.particles.poured,
+                "poured_particles_replay": replay.counts().poured,
+            },
+            indent=None if args.json else 2,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()

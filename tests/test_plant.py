@@ -1,0 +1,263 @@
+"""The MuJoCo plant: model agreement, the liquid, events, episodes (real physics, no mocks)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import motionframes
+from cbmc import load_motion_frame
+from cbmc.cli import main
+from cbmc.episode import run_episode, scene_for_seed
+from robots import load_arm
+from robots.events import detect_offline
+from robots.liquid import ParticleState
+from robots.plant import PouringPlant
+from robots.scene import (
+    CupGeometry,
+    LiquidSpec,
+    SceneConfig,
+    attach_cup,
+    build_scene,
+    full_cup_particles,
+    lattice_in_cup,
+    particle_volume_m3,
+)
+
+DATA = Path(__file__).parent / "data" / "motionframes"
+POUR = motionframes.directory() / "pour.yaml"
+
+
+def test_mujoco_and_pinocchio_agree_on_frame_poses():
+    arm = attach_cup(load_arm("panda"))
+    plant = PouringPlant(build_scene(SceneConfig(fill=0.0), arm=arm))
+    m, d = plant.model, plant.data
+    rng = np.random.default_rng(0)
+    lo, hi = arm.position_limits
+    for _ in range(20):
+        q = rng.uniform(lo, hi)
+        d.qpos[:7] = q
+        mujoco.mj_kinematics(m, d)
+        arm.update(q)
+        for body, frame in (
+            ("panda_link4", "panda_link4"),
+            ("panda_hand_tcp", "tool"),
+            ("cup", "cup"),
+        ):
+            rotation, position = arm.frame_pose(frame)
+            np.testing.assert_allclose(d.body(body).xpos, position, atol=1e-9)
+            np.testing.assert_allclose(d.body(body).xmat.reshape(3, 3), rotation, atol=1e-9)
+
+
+def test_liquid_volumes_are_nominal_and_a_full_cup_is_its_capacity():
+    cup, liquid = CupGeometry(), LiquidSpec()
+    full = full_cup_particles(cup, liquid)
+    assert 300 <= full <= 400
+    assert full * particle_volume_m3(cup, liquid) == pytest.approx(cup.capacity_m3)
+    assert cup.capacity_m3 * 1e6 == pytest.approx(848.23, abs=0.01)  # pi 5^2 10.8 ml
+    for fill in (0.2, 0.5, 1.0):
+        points = lattice_in_cup(cup, liquid, fill)
+        assert len(points) == round(fill * full)
+        assert np.all(np.hypot(points[:, 0], points[:, 1]) <= cup.radius - liquid.radius)
+        assert points[:, 2].max() <= max(fill * cup.height, 2 * liquid.radius) + 2.5 * liquid.radius
+
+
+def test_particles_start_at_rest_in_the_cup_and_the_cup_on_the_table():
+    plant = PouringPlant(build_scene(SceneConfig(fill=0.6, cup_xy=(0.4, -0.25))))
+    for _ in range(300):
+        plant.step(np.zeros(7))
+    counts = plant.counts()
+    assert counts.in_cup == counts.total == plant.n_particles > 0
+    assert plant.signals.cup_supported
+    _, origin = plant.cup_pose()
+    np.testing.assert_allclose(origin, [0.4, -0.25, 0.001], atol=2e-3)  # held still
+
+
+def test_sensors_weigh_the_liquid():
+    """The wrist force grows with the fill by the particles' weight; the glass scene's
+    scale reads the glass's weight."""
+    forces = {}
+    for fill in (0.2, 0.8):
+        plant = PouringPlant(build_scene(SceneConfig(fill=fill)))
+        for _ in range(400):
+            plant.step(np.zeros(7))
+        forces[fill] = (np.linalg.norm(plant.observe().wrist_force), plant.n_particles)
+    extra = (forces[0.8][1] - forces[0.2][1]) * LiquidSpec().mass * 9.81
+    assert forces[0.8][0] - forces[0.2][0] == pytest.approx(extra, rel=0.1)
+    glass = PouringPlant(build_scene(SceneConfig(kind="glass", fill=0.3)))
+    for _ in range(300):
+        glass.step(np.zeros(7))
+    assert np.linalg.norm(glass.observe().scale_force) == pytest.approx(0.15 * 9.81, rel=0.05)
+
+
+# -- one recorded default episode, shared by several tests -------------------------------------
+@pytest.fixture(scope="module")
+def recorded():
+    frame = load_motion_frame(POUR).bind({}, use_defaults=True)
+    config = SceneConfig(fill=0.35, cup_xy=(0.42, -0.2), seed=2)
+    log = {"signals": [], "counts": [], "tracking": [], "times": []}
+
+    def record(plant, command):
+        log["signals"].append(plant.signals)
+        log["counts"].append(plant.counts())
+        log["times"].append(plant.time_s)
+        log["tracking"].append(plant.data.qvel[:7] - command)
+
+    result = run_episode(frame, config, max_time_s=25.0, settle_s=1.0, recorder=record)
+    return result, log
+
+
+def test_default_episode_pours_without_spilling(recorded):
+    result, _ = recorded
+    assert result.finished and result.success
+    assert result.particles.poured > 0 and result.particles.spilled == 0
+    assert [r.ended_by.value for r in result.timeline] == ["converged"] * 3
+
+
+def test_particles_are_conserved_in_every_step(recorded):
+    result, log = recorded
+    totals = {c.total for c in log["counts"]}
+    assert totals == {result.particles.total}
+    poured = [c.poured for c in log["counts"]]
+    assert all(a <= b for a, b in zip(poured, poured[1:], strict=False))  # final states
+    assert result.poured_ml + result.spilled_ml + result.in_cup_ml == pytest.approx(
+        result.particles.total * result.particle_ml
+        - result.particles.in_flight * result.particle_ml
+    )
+
+
+def test_arm_tracks_the_commanded_velocity(recorded):
+    """The servos follow the commanded joint velocities: small RMS error; the larger errors
+    are the transients right after a phase starts, where the command steps (the controller
+    has no acceleration limit)."""
+    result, log = recorded
+    error = np.abs(np.array(log["tracking"])).max(axis=1)
+    times = np.array(log["times"])
+    assert np.sqrt(np.mean(error**2)) < 0.05  # [rad/s]
+    assert error.max() < 0.6
+    after_switch = np.zeros(len(times), dtype=bool)
+    for record in result.timeline:
+        after_switch |= (times >= record.start_s) & (times < record.start_s + 0.05)
+    assert error[~after_switch].max() < 0.3
+
+
+def test_online_and_offline_event_detection_agree(recorded):
+    result, log = recorded
+    dt = 0.001
+    t0 = log["times"][0]
+    offline = detect_offline(log["signals"], dt, t0_s=t0, rotation_threshold_rad_s=0.3)
+    for name, intervals in result.events.items():
+        online = [
+            (round(i.start_s, 6), None if i.end_s is None else round(i.end_s, 6)) for i in intervals
+        ]
+        replay = [
+            (round(i.start_s, 6), None if i.end_s is None else round(i.end_s, 6))
+            for i in offline[name]
+        ]
+        assert online == replay, name
+    starts = {name: intervals[0].start_s for name, intervals in result.events.items() if intervals}
+    assert starts["lift"] < starts["rotation"] < starts["leaving"]
+
+
+def test_careful_pour_pours_and_fast_high_pour_spills():
+    config = SceneConfig(fill=0.3, cup_xy=(0.45, -0.11), seed=1)
+    careful = run_episode(load_motion_frame(DATA / "careful-pour.yaml"), config)
+    assert careful.particles.poured > 10 and careful.particles.spilled == 0
+    fast = run_episode(load_motion_frame(DATA / "fast-high-pour.yaml"), config)
+    assert fast.particles.spilled > 10
+
+
+def test_same_seed_same_episode():
+    frame = load_motion_frame(POUR).bind({}, use_defaults=True)
+    results = [
+        run_episode(frame, scene_for_seed(5, 0.3), max_time_s=7.0, settle_s=0.2) for _ in range(2)
+    ]
+    a, b = (r.to_dict() for r in results)
+    a.pop("wall_time_s"), b.pop("wall_time_s")
+    assert a == b
+    assert scene_for_seed(5, 0.3).cup_xy != scene_for_seed(6, 0.3).cup_xy
+
+
+def test_particle_states_are_final_once_landed():
+    plant = PouringPlant(build_scene(SceneConfig(fill=0.2)))
+    classifier = plant.classifier
+    positions = plant.particle_positions().copy()
+    rotation, origin = plant.cup_pose()
+    positions[0] = [1.0, 1.0, 0.005]  # on the table, far from the maker: spilled once at rest
+    for _ in range(60):
+        classifier.update(positions, np.zeros_like(positions), rotation, origin)
+    assert classifier.state[0] == ParticleState.SPILLED
+    positions[0] = origin + [0, 0, 0.03]  # back inside the cup: still spilled
+    classifier.update(positions, np.zeros_like(positions), rotation, origin)
+    assert classifier.state[0] == ParticleState.SPILLED
+    assert classifier.counts().total == plant.n_particles
+
+
+def test_run_command_prints_the_result_json(capsys):
+    assert (
+        main(["run", str(POUR), "--fill", "0.2", "--seed", "3", "--max-time", "1.5", "--json"]) == 0
+    )
+    out = json.loads(capsys.readouterr().out)
+    for key in (
+        "poured_ml",
+        "spilled_ml",
+        "in_cup_ml",
+        "particles",
+        "task_time_s",
+        "events",
+        "success",
+        "timeline",
+    ):
+        assert key in out
+    assert set(out["particles"]) == {"poured", "spilled", "in_cup", "in_flight", "total"}
+    assert (
+        sum(out["particles"][k] for k in ("poured", "spilled", "in_cup", "in_flight"))
+        == out["particles"]["total"]
+    )
+    assert out["task_time_s"] == pytest.approx(1.5, abs=0.01) and not out["finished"]
+
+
+def _egl_available() -> bool:
+    return any(
+        Path(p).exists()
+        for p in ("/usr/lib/x86_64-linux-gnu/libEGL.so.1", "/usr/lib/aarch64-linux-gnu/libEGL.so.1")
+    )
+
+
+@pytest.mark.skipif(not _egl_available(), reason="no EGL library for headless rendering")
+def test_video_is_written(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "pour.mp4"
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cbmc",
+            "run",
+            str(POUR),
+            "--fill",
+            "0.2",
+            "--max-time",
+            "0.5",
+            "--video",
+            str(out),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    import imageio.v2 as imageio
+
+    frames = imageio.get_reader(out).count_frames()
+    assert math.isclose(frames, 30 * (0.5 + 1.5), abs_tol=3)  # 30 fps over run + settle
