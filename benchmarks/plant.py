@@ -5,7 +5,8 @@ Closed loop is ``cbmc.episode.run_episode`` on the three pouring phases of
 plant step (1 ms) with particle bookkeeping and event detection. Plant-only replays the very
 commands the closed loop sent, open loop, on a fresh copy of the same scene, so both see the
 same motion and contacts and the ratio isolates what control costs (a constant command would
-pour nothing and step faster). Both run in this process. Prints one JSON object.
+pour nothing and step faster). Both run in this process, ``--rounds`` times each; the fastest
+run of each counts. Prints one JSON object.
 
     python benchmarks/plant.py --json --particles 150 [--solver daqp]
 """
@@ -31,6 +32,7 @@ def main() -> None:
     parser.add_argument("--particles", type=int, default=150)
     parser.add_argument("--seconds", type=float, default=12.0, help="simulated time")
     parser.add_argument("--solver", default="osqp")
+    parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
 
     base = SceneConfig()
@@ -38,23 +40,25 @@ def main() -> None:
     config = SceneConfig(fill=fill, cup_xy=(0.45, -0.2))
     frame = load_motion_frame(motionframes.directory() / "pour.yaml").bind({}, use_defaults=True)
 
-    commands: list[np.ndarray] = []
-    start = time.perf_counter()
-    result = run_episode(
-        frame,
-        config,
-        solver=args.solver,
-        max_time_s=args.seconds,
-        settle_s=0.0,
-        recorder=lambda plant, c: commands.append(c.copy()),
-    )
-    closed_s = time.perf_counter() - start
-
-    replay = PouringPlant(build_scene(config))
-    start = time.perf_counter()
-    for c_dot in commands:
-        replay.step(c_dot)
-    plant_s = time.perf_counter() - start
+    # the fastest of --rounds runs of each: the least disturbed by other work on the machine
+    closed_s = plant_s = float("inf")
+    for _ in range(args.rounds):
+        commands: list[np.ndarray] = []
+        start = time.perf_counter()
+        result = run_episode(
+            frame,
+            config,
+            solver=args.solver,
+            max_time_s=args.seconds,
+            settle_s=0.0,
+            recorder=lambda plant, c, log=commands: log.append(c.copy()),
+        )
+        closed_s = min(closed_s, time.perf_counter() - start)
+        replay = PouringPlant(build_scene(config))
+        start = time.perf_counter()
+        for c_dot in commands:
+            replay.step(c_dot)
+        plant_s = min(plant_s, time.perf_counter() - start)
 
     steps = len(commands)
     closed, plant_only = steps / closed_s, steps / plant_s
