@@ -58,6 +58,11 @@ def _run(args: argparse.Namespace) -> int:
         from cbmc.video import VideoWriter
 
         video = VideoWriter(args.video)
+    recorder = None
+    if args.record:
+        from robots.recording import EpisodeRecorder
+
+        recorder = EpisodeRecorder()
     try:
         result = run_episode(
             frame,
@@ -65,10 +70,16 @@ def _run(args: argparse.Namespace) -> int:
             solver=args.solver,
             max_time_s=args.max_time,
             on_step=video.on_step if video else None,
+            recorder=recorder,
         )
     finally:
         if video is not None:
             video.close()
+    if recorder is not None:
+        from cbmc.episode import record_episode
+
+        name = record_episode(args.record, result, recorder, frame_path=args.frame)
+        print(f"recorded episode {name!r} in {args.record}", file=sys.stderr)
     if args.json:
         print(json.dumps(result.to_dict()))
     else:
@@ -164,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--max-time", type=float, default=60.0, help="time limit [s]")
     run.add_argument("--video", help="write a headless MP4 of the episode")
     run.add_argument("--json", action="store_true", help="print one JSON object")
+    run.add_argument("--record", metavar="FILE.h5", help="append the episode to this HDF5 store")
     run.set_defaults(run=_run)
     view = commands.add_parser("view", help="run an episode in the interactive MuJoCo viewer")
     view.add_argument("frame", metavar="FRAME")

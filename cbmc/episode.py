@@ -174,3 +174,35 @@ def load_bounds(path: str | Path) -> dict[str, object]:
     if not isinstance(data, dict):
         raise CbmcError(f"{path}: bounds must be a mapping of parameter name to value")
     return data
+
+
+def record_episode(
+    path: str | Path,
+    result: EpisodeResult,
+    recorder: object,
+    frame_path: str | Path | None = None,
+    name: str | None = None,
+    **attrs: Any,
+) -> str:
+    """Append a recorded episode with its context to the HDF5 store at ``path``."""
+    import json
+
+    from cbmc import __version__
+    from robots.recording import EpisodeStore
+
+    store = EpisodeStore(path, attrs={"format": "cbmc-episodes-1"})
+    name = name or f"episode_{len(store):05d}"
+    context = {
+        "scene": result.config.kind,
+        "fill": result.config.fill,
+        "cup_start_xy_m": list(result.config.cup_xy),
+        "seed": result.config.seed,
+        "particle_ml": result.particle_ml,
+        "dt_s": 0.001,
+        "code_version": __version__,
+        "motion_frame": str(frame_path) if frame_path else None,
+        "result": json.dumps(result.to_dict()),
+        **attrs,
+    }
+    store.write_episode(name, recorder.data(result.events), context)
+    return name

@@ -109,6 +109,10 @@ class PouringPlant:
         """Arm joint angles [rad] (a copy)."""
         return self.data.qpos[self._arm_qpos].copy()
 
+    def arm_qdot(self) -> np.ndarray:
+        """Arm joint velocities [rad/s] (a copy)."""
+        return self.data.qvel[self._arm_dof].copy()
+
     def particle_positions(self) -> np.ndarray:
         """(N, 3) world positions [m] (slide joints: start + displacement)."""
         return self.scene.particle_start + self.data.qpos[self._particle_qpos].reshape(-1, 3)
@@ -159,11 +163,10 @@ class PouringPlant:
         return self.data.sensordata[adr : adr + dim].copy()
 
     def observe(self) -> PlantObservation:
-        d = self.data
         return PlantObservation(
             time_s=self.time_s,
             q=self.arm_q(),
-            q_dot=d.qvel[self._arm_dof].copy(),
+            q_dot=self.arm_qdot(),
             cup_pose=self.cup_pose(),
             cup_twist=self.cup_twist(),
             target_pose=self.target_pose(),
