@@ -6,6 +6,8 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from cbmc.errors import CbmcError
+
 
 def _demo(args: argparse.Namespace) -> int:
     from cbmc.demo import run_demo
@@ -138,11 +140,32 @@ def _view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demos_features(args: argparse.Namespace) -> int:
+    from cbmc.motion_frame import load_motion_frame
+    from learners.features import rows_from_store, write_table
+
+    frame = load_motion_frame(args.frame)
+    if len(frame.phases) != 3:
+        raise CbmcError(
+            f"{args.frame}: the segmentation gives 3 phases, the frame has {len(frame.phases)}"
+        )
+    names = [phase.name for phase in frame.phases]
+    count = write_table(rows_from_store(args.file, names), args.out)
+    print(f"{count} episodes -> {args.out}")
+    return 0
+
+
 def _solvers(args: argparse.Namespace) -> int:
     from cbmc.qp.backends import available_solvers
 
     print("\n".join(available_solvers()))
     return 0
+
+
+def _pour_path() -> object:
+    import motionframes
+
+    return motionframes.directory() / "pour.yaml"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -184,6 +207,19 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--scene", choices=["pancake", "glass"], default="pancake")
     view.add_argument("--solver", default="osqp")
     view.set_defaults(run=_view)
+    demos = commands.add_parser("demos", help="demonstrations: feature tables")
+    demo_commands = demos.add_subparsers(dest="demos_command", required=True)
+    features = demo_commands.add_parser(
+        "features", help="segment recorded episodes and write the feature table (CSV)"
+    )
+    features.add_argument("file", metavar="FILE.h5")
+    features.add_argument("--out", required=True, metavar="FILE.csv")
+    features.add_argument(
+        "--frame",
+        default=str(_pour_path()),
+        help="motion frame whose phase names label the columns",
+    )
+    features.set_defaults(run=_demos_features)
     solvers = commands.add_parser("solvers", help="list the QP backends available here")
     solvers.set_defaults(run=_solvers)
     return parser
@@ -194,8 +230,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.run(args))
     except Exception as exc:  # a clear one-line error instead of a traceback
-        from cbmc.errors import CbmcError
-
         if isinstance(exc, CbmcError):
             print(f"cbmc: error: {exc}", file=sys.stderr)
             return 2

@@ -39,6 +39,7 @@ class EpisodeResult:
     timeline: list[PhaseRecord]
     events: dict[str, list[Interval]]
     failed_cycles: int
+    target_pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the target's top centre
     wall_time_s: float = 0.0
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -154,6 +155,7 @@ def run_episode(
         timeline=sequencer.timeline,
         events=plant.events.intervals(),
         failed_cycles=failed,
+        target_pos_m=tuple(float(v) for v in plant.target_pose()[1]),
         wall_time_s=time.perf_counter() - wall,
     )
 
@@ -198,6 +200,9 @@ def record_episode(
         "cup_start_xy_m": list(result.config.cup_xy),
         "seed": result.config.seed,
         "particle_ml": result.particle_ml,
+        "capacity_ml": result.config.cup.capacity_m3 * 1e6,
+        "cup_height_m": result.config.cup.height,
+        "target_pos_m": list(result.target_pos_m),
         "dt_s": 0.001,
         "code_version": __version__,
         "motion_frame": str(frame_path) if frame_path else None,

@@ -1,0 +1,160 @@
+"""The feature table of paper 002 (Table I; Sec. IV-D) from recorded episodes.
+
+Per phase, the 14 constraint parameters: the relative positions of the three control points
+at the end of the phase, e1 = C_B - M_T, e2 = C_T - M_T, e3 = C_T - C_B (9 numbers, world
+x/y/z); the minimum and maximum over the phase of the cup's linear and angular velocity
+components (4); and the waiting time, how long the cup stayed still (every linear component
+within +-delta_v, every angular one within +-delta_omega) at the end of the phase (1). Plus
+the environment variables (fill volume, cup start position) and the outcome. Column names
+are motion-frame parameter names, ``<phase>/<parameter>``, so a learner's output binds a
+frame directly; the names follow ``motionframes/pour.yaml``.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learners.segmentation import PHASES, Segmentation, segment
+
+POINT_ROWS = {  # pour.yaml's constraint names of the nine relative-position rows
+    "e1": ("cup-bottom-behind-maker", "cup-bottom-left-maker", "cup-bottom-above-maker"),
+    "e2": ("cup-top-behind-maker", "cup-top-left-maker", "cup-top-above-maker"),
+    "e3": ("cup-top-behind-bottom", "cup-top-left-bottom", "cup-top-above-bottom"),
+}
+VELOCITY_COLUMNS = (
+    "min-trans-velocity",
+    "max-trans-velocity",
+    "min-rot-velocity",
+    "max-rot-velocity",
+)
+PARAMETERS = (*[name for rows in POINT_ROWS.values() for name in rows], *VELOCITY_COLUMNS, "wait")
+ENVIRONMENT = ("fill", "volume_ml", "cup_x_m", "cup_y_m")
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """What feature extraction needs of a recorded episode (SI units, world frame)."""
+
+    time_s: np.ndarray  # (T,)
+    cup_pos: np.ndarray  # (T, 3) bottom centre C_B
+    cup_axis: np.ndarray  # (T, 3) the cup's z axis (unit)
+    cup_twist: np.ndarray  # (T, 6) [v; omega]
+    target_pos: np.ndarray  # (3,) the maker's top centre M_T
+    cup_height_m: float = 0.108
+
+
+def quat_to_axis(quat_wxyz: np.ndarray) -> np.ndarray:
+    """The z axis of rotations given as (T, 4) unit quaternions w, x, y, z."""
+    w, x, y, z = (quat_wxyz[:, i] for i in range(4))
+    return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
+
+
+def phase_parameters(
+    traj: Trajectory,
+    start_s: float,
+    end_s: float,
+    delta_v: float = 0.005,
+    delta_omega: float = 0.02,
+) -> dict[str, float]:
+    """The 14 parameters of one phase [start_s, end_s)."""
+    inside = (traj.time_s >= start_s) & (traj.time_s < end_s)
+    if not inside.any():
+        raise ValueError(f"no samples between {start_s} s and {end_s} s")
+    last = np.flatnonzero(inside)[-1]
+    bottom = traj.cup_pos[last]
+    top = bottom + traj.cup_height_m * traj.cup_axis[last]
+    vectors = {"e1": bottom - traj.target_pos, "e2": top - traj.target_pos, "e3": top - bottom}
+    out: dict[str, float] = {}
+    for key, names in POINT_ROWS.items():
+        for name, value in zip(names, vectors[key], strict=True):
+            out[name] = float(value)
+    twist = traj.cup_twist[inside]
+    out["min-trans-velocity"] = float(twist[:, :3].min())
+    out["max-trans-velocity"] = float(twist[:, :3].max())
+    out["min-rot-velocity"] = float(twist[:, 3:].min())
+    out["max-rot-velocity"] = float(twist[:, 3:].max())
+    still = (np.abs(twist[:, :3]) <= delta_v).all(axis=1) & (
+        np.abs(twist[:, 3:]) <= delta_omega
+    ).all(axis=1)
+    moving = np.flatnonzero(~still)
+    first_still = moving[-1] + 1 if len(moving) else 0
+    times = traj.time_s[inside]
+    out["wait"] = float(end_s - times[first_still]) if first_still < len(times) else 0.0
+    return out
+
+
+def episode_row(
+    traj: Trajectory,
+    segmentation: Segmentation,
+    phase_names: Sequence[str],
+    context: Mapping[str, Any],
+) -> dict[str, Any]:
+    """One row of the table: context, outcome, validity and (if segmented) 3 x 14 columns."""
+    row: dict[str, Any] = dict(context)
+    row["valid"] = segmentation.valid
+    row["flag"] = segmentation.reason
+    for index, phase in enumerate(phase_names):
+        params = (
+            phase_parameters(traj, *segmentation.phase(index))
+            if segmentation.bounds is not None
+            else {}
+        )
+        for name in PARAMETERS:
+            row[f"{phase}/{name}"] = params.get(name, float("nan"))
+    return row
+
+
+def rows_from_store(
+    path: str | Path, phase_names: Sequence[str] = PHASES
+) -> Iterable[dict[str, Any]]:
+    """Feature rows of every episode of an ``robots.recording.EpisodeStore``."""
+    import json
+
+    from robots.recording import EpisodeStore
+
+    store = EpisodeStore(path)
+    for name in store.episodes():
+        data, attrs = store.read_episode(name)
+        obs = data["obs"]
+        traj = Trajectory(
+            time_s=np.asarray(data["time"], dtype=float),
+            cup_pos=np.asarray(obs["cup_pos"], dtype=float),
+            cup_axis=quat_to_axis(np.asarray(obs["cup_quat_wxyz"], dtype=float)),
+            cup_twist=np.asarray(obs["cup_twist"], dtype=float),
+            target_pos=np.asarray(attrs["target_pos_m"], dtype=float),
+            cup_height_m=float(attrs.get("cup_height_m", 0.108)),
+        )
+        events = data.get("events", {})
+        segmentation = segment(events, float(traj.time_s[-1]))
+        result = json.loads(attrs["result"]) if "result" in attrs else {}
+        cup_xy = np.asarray(attrs.get("cup_start_xy_m", [np.nan, np.nan]), dtype=float)
+        context = {
+            "episode": name,
+            "participant": attrs.get("participant", ""),
+            "condition": attrs.get("condition", ""),
+            "fill": float(attrs["fill"]),
+            "volume_ml": float(attrs["fill"]) * float(attrs.get("capacity_ml", np.nan)),
+            "cup_x_m": float(cup_xy[0]),
+            "cup_y_m": float(cup_xy[1]),
+            "poured_ml": result.get("poured_ml", np.nan),
+            "spilled_ml": result.get("spilled_ml", np.nan),
+        }
+        yield episode_row(traj, segmentation, phase_names, context)
+
+
+def write_table(rows: Iterable[Mapping[str, Any]], path: str | Path) -> int:
+    """Write rows as CSV (columns of the first row); returns the number of rows."""
+    rows = list(rows)
+    if not rows:
+        raise ValueError("no episodes to write")
+    with open(path, "w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return len(rows)
