@@ -155,6 +155,14 @@ def _demos_features(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demos_generate(args: argparse.Namespace) -> int:
+    from cbmc.demos import generate
+
+    count = sum(1 for _ in generate(args.out, args.participants, args.seed, args.workers))
+    print(f"{count} demonstrations added to {args.out}")
+    return 0
+
+
 def _solvers(args: argparse.Namespace) -> int:
     from cbmc.qp.backends import available_solvers
 
@@ -207,8 +215,16 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--scene", choices=["pancake", "glass"], default="pancake")
     view.add_argument("--solver", default="osqp")
     view.set_defaults(run=_view)
-    demos = commands.add_parser("demos", help="demonstrations: feature tables")
+    demos = commands.add_parser("demos", help="demonstrations: generate, feature tables")
     demo_commands = demos.add_subparsers(dest="demos_command", required=True)
+    generate = demo_commands.add_parser(
+        "generate", help="naive demonstrators run the paper 002 protocol (HDF5, resumable)"
+    )
+    generate.add_argument("--participants", type=int, default=6, choices=range(1, 7))
+    generate.add_argument("--out", required=True, metavar="FILE.h5")
+    generate.add_argument("--seed", type=int, default=0)
+    generate.add_argument("--workers", type=int, default=1)
+    generate.set_defaults(run=_demos_generate)
     features = demo_commands.add_parser(
         "features", help="segment recorded episodes and write the feature table (CSV)"
     )

@@ -1,0 +1,188 @@
+"""Generate demonstrations with the naive demonstrators (robots.demonstrator) in the plant.
+
+The demonstrator says where it wants the cup each cycle; a tracking phase controller (cbmc's
+core: the cup's bottom position and axis held within a few millimetres of the targets, hard
+velocity limits) turns that into joint velocities. The protocol follows paper 002 Sec. IV-A:
+six fill conditions, six blocks of five repetitions per participant in a Latin-square order
+of conditions, random reachable cup positions, and one repeat of every demonstration the
+demonstrator believes failed. (The practice block is not simulated: these demonstrators do
+not learn.) Runner layer: brings cbmc and robots together.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cbmc.constraints import TaskConstraint, VelocityLimits
+from cbmc.controller import Observation, PhaseController
+from cbmc.kinematics import Pose
+from cbmc.tasks import AxisComponent, PointFeature, RelativePosition
+from robots.arm import load_arm
+from robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception
+from robots.plant import PouringPlant
+from robots.recording import EpisodeRecorder, EpisodeStore
+from robots.scene import SceneConfig, attach_cup, build_scene, random_cup_xy
+
+FILLS = (0.20, 0.36, 0.52, 0.68, 0.84, 1.00)
+BLOCKS, REPETITIONS = 6, 5
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    participant: int
+    block: int
+    repetition: int
+    condition: int  # index into FILLS
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return f"p{self.participant + 1}_b{self.block + 1}_r{self.repetition + 1}"
+
+
+def protocol(participants: int, seed: int = 0) -> list[TrialSpec]:
+    """Every first attempt: block b of participant p uses condition (p + b) mod 6."""
+    specs = []
+    for p in range(participants):
+        for b in range(BLOCKS):
+            for r in range(REPETITIONS):
+                specs.append(
+                    TrialSpec(p, b, r, (p + b) % len(FILLS), seed * 100_000 + p * 1000 + b * 10 + r)
+                )
+    return specs
+
+
+def tracking_controller(arm: Any) -> PhaseController:
+    """Cup bottom position (3 rows) and cup axis (3 rows of e3 = C_T - C_B) near targets."""
+    bottom, top = PointFeature("cup"), PointFeature("cup", (0.0, 0.0, 0.108))
+    axis = RelativePosition(top, bottom)
+    rows = [AxisComponent(bottom, a) for a in "xyz"] + [AxisComponent(axis, a) for a in "xyz"]
+    constraints = [TaskConstraint(row, -1.0, 1.0, gain=4.0) for row in rows]
+    limits = VelocityLimits("cup", (-0.6, 0.6), (-3.0, 3.0))
+    return PhaseController(arm, constraints, limits, solver="daqp", name="teleoperation")
+
+
+def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> dict[str, Any]:
+    """One demonstration; returns the recorded data, its context and the outcome."""
+    rng = np.random.default_rng([spec.seed, attempt])
+    config = SceneConfig(
+        fill=FILLS[spec.condition], cup_xy=random_cup_xy(rng), seed=spec.seed + attempt
+    )
+    arm = attach_cup(load_arm("panda"))
+    plant = PouringPlant(build_scene(config, arm=arm))
+    controller = tracking_controller(arm)
+    _, start = plant.cup_pose()
+    maker = plant.target_pose()[1]
+    person = NaiveDemonstrator(
+        PARTICIPANTS[spec.participant], start, maker, plant.particle_volume_m3 * 1e6, rng, plant.dt
+    )
+    frames = {plant.scene.target_name: Pose(*plant.target_pose())}
+    recorder = EpisodeRecorder(particle_rate_hz=20.0)
+    half = np.array([0.002, 0.002, 0.002, 0.003, 0.003, 0.003])
+    steps = int(max_time_s / plant.dt)
+    for _ in range(steps):
+        counts = plant.counts()
+        _, cup_pos = plant.cup_pose()
+        position, axis = person.target(
+            Perception(
+                plant.time_s, cup_pos, counts.total - counts.in_cup, plant.signals.cup_supported
+            )
+        )
+        goal = np.concatenate([position, 0.108 * axis])
+        for i in range(6):
+            controller.set_task_bounds(i, goal[i] - half[i], goal[i] + half[i])
+        c_dot, _ = controller.compute(Observation(plant.arm_q(), frames))
+        plant.step(c_dot)
+        recorder(plant, c_dot)
+        if person.done:
+            break
+    zero = np.zeros(7)
+    for _ in range(500):  # let what is in flight land
+        plant.step(zero)
+        recorder(plant, zero)
+    plant.events.finish(plant.time_s + plant.dt)
+    counts = plant.counts()
+    particle_ml = plant.particle_volume_m3 * 1e6
+    outcome = {
+        "poured_ml": counts.poured * particle_ml,
+        "spilled_ml": counts.spilled * particle_ml,
+        "in_cup_ml": counts.in_cup * particle_ml,
+        "particles": counts.to_dict(),
+        "task_time_s": plant.time_s,
+        "finished": person.done,
+    }
+    import json
+
+    from cbmc import __version__
+
+    attrs = {
+        "participant": PARTICIPANTS[spec.participant].name,
+        "condition": f"fill-{FILLS[spec.condition]:.2f}",
+        "block": spec.block + 1,
+        "repetition": spec.repetition + 1,
+        "attempt": attempt,
+        "scene": config.kind,
+        "fill": config.fill,
+        "cup_start_xy_m": list(config.cup_xy),
+        "seed": spec.seed,
+        "particle_ml": particle_ml,
+        "capacity_ml": config.cup.capacity_m3 * 1e6,
+        "cup_height_m": config.cup.height,
+        "target_pos_m": list(maker),
+        "dt_s": plant.dt,
+        "code_version": __version__,
+        "result": json.dumps(outcome),
+    }
+    return {
+        "name": spec.name + (f"_repeat{attempt}" if attempt else ""),
+        "data": recorder.data(plant.events.intervals()),
+        "attrs": attrs,
+        "believes_failed": person.believes_failed(counts.spilled > 0),
+        "outcome": outcome,
+    }
+
+
+def run_spec(spec: TrialSpec) -> list[dict[str, Any]]:
+    """A trial and, if the demonstrator believes it failed, one repeat."""
+    first = run_trial(spec)
+    if not first["believes_failed"]:
+        return [first]
+    return [first, run_trial(spec, attempt=1)]
+
+
+def generate(
+    out: str | Path, participants: int = 6, seed: int = 0, workers: int = 1, progress: bool = True
+) -> Iterator[str]:
+    """Run the protocol, appending each finished demonstration to the store at ``out``;
+    demonstrations already in the store are skipped (a killed run resumes)."""
+    store = EpisodeStore(out, attrs={"format": "cbmc-episodes-1", "kind": "demonstrations"})
+    done = {name.split("_repeat")[0] for name in store.episodes()}
+    todo = [spec for spec in protocol(participants, seed) if spec.name not in done]
+    start, finished = time.perf_counter(), 0
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(run_spec, spec) for spec in todo]
+        for future in as_completed(futures):
+            for episode in future.result():
+                store.write_episode(episode["name"], episode["data"], episode["attrs"])
+                yield episode["name"]
+            finished += 1
+            if progress:
+                elapsed = time.perf_counter() - start
+                eta = elapsed / finished * (len(todo) - finished)
+                print(
+                    f"\r[{finished}/{len(todo)}] demonstrations, {elapsed:.0f} s, "
+                    f"~{eta:.0f} s left",
+                    end="",
+                    file=sys.stderr,
+                    flush=True,
+                )
+    if progress:
+        print(file=sys.stderr)

@@ -1,0 +1,213 @@
+"""A model of a naive human demonstrator who teleoperates the cup (paper 002 Sec. IV-A).
+
+The demonstrator decides, every control cycle, where it wants the cup: a target position of
+the cup's bottom centre [m] and a target direction of its axis (as a game controller moves a
+virtual hand). A tracking controller (built by the runner with cbmc's core) makes the arm
+follow. It sees only what a person would: whether liquid is leaving the cup (with a reaction
+delay), a noisy impression of how much has left, and whether the cup is on the table. It
+knows nothing of learners; what it pours or spills comes from the physics.
+
+Its plan: lift, carry the cup along a wavy path to its personal spot above and behind the
+maker, tilt at its personal rate until it perceives liquid leaving, hold (tilting a little
+further if the flow stops) until it believes about 54.75 ml have left, tilt back, carry the
+cup back and set it down.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+TARGET_ML = 54.75  # paper 002: "ca. 75 spheres, equivalent to 54.75 ml"
+TILT_BACK_RAD_S = 2.5  # people jerk the cup back once enough has come out
+
+
+@dataclass(frozen=True)
+class Style:
+    """How one participant pours (all in SI units)."""
+
+    name: str
+    speed_m_s: float  # carrying speed
+    height_m: float  # cup bottom above the maker's top while pouring
+    behind_m: float  # cup bottom behind the maker's centre (-x) while pouring
+    tilt_rate_rad_s: float  # how fast the cup is tilted down
+    reaction_s: float  # delay from liquid leaving to noticing it
+    volume_bias: float  # multiplicative error of the volume impression (0 = exact)
+    path_noise_m: float  # amplitude of the waviness of the carrying path
+    trial_noise: float  # relative trial-to-trial variation of the above
+
+    def trial(self, rng: np.random.Generator) -> Style:
+        """This participant in one trial: every quantity varies by ``trial_noise``."""
+
+        def vary(value: float) -> float:
+            return float(value * (1.0 + self.trial_noise * rng.normal()))
+
+        return Style(
+            self.name,
+            vary(self.speed_m_s),
+            vary(self.height_m),
+            vary(self.behind_m),
+            vary(self.tilt_rate_rad_s),
+            max(0.05, vary(self.reaction_s)),
+            self.volume_bias + 0.15 * rng.normal(),
+            self.path_noise_m,
+            0.0,
+        )
+
+
+PARTICIPANTS = (
+    Style("p1-careful", 0.15, 0.09, 0.12, 0.45, 0.20, 0.00, 0.004, 0.10),
+    Style("p2-quick", 0.30, 0.12, 0.11, 0.90, 0.25, -0.10, 0.008, 0.12),
+    Style("p3-high", 0.22, 0.18, 0.12, 0.70, 0.30, 0.10, 0.006, 0.12),
+    Style("p4-steady", 0.20, 0.10, 0.13, 0.60, 0.18, 0.05, 0.003, 0.08),
+    Style("p5-hasty", 0.35, 0.15, 0.10, 1.20, 0.35, -0.20, 0.012, 0.15),
+    Style("p6-slow", 0.12, 0.10, 0.12, 0.35, 0.28, 0.15, 0.004, 0.10),
+)
+
+
+class Step(enum.Enum):
+    LIFT = "lift"
+    CARRY = "carry"
+    TILT = "tilt"
+    HOLD = "hold"
+    TILT_BACK = "tilt-back"
+    RETURN = "return"
+    SET_DOWN = "set-down"
+    DONE = "done"
+
+
+@dataclass
+class Perception:
+    """What the demonstrator is told each cycle."""
+
+    time_s: float
+    cup_pos: np.ndarray  # bottom centre [m]
+    left_cup: int  # particles that have left the cup so far (not only landed)
+    cup_supported: bool
+
+
+class NaiveDemonstrator:
+    """One trial of one participant: ``target(perception) -> (position, axis)`` per cycle."""
+
+    def __init__(
+        self,
+        style: Style,
+        start_pos: np.ndarray,
+        maker_pos: np.ndarray,
+        particle_ml: float,
+        rng: np.random.Generator,
+        dt: float = 0.001,
+    ) -> None:
+        self.style = style.trial(rng)
+        self.rng = rng
+        self.dt = dt
+        self.start = np.asarray(start_pos, dtype=float)
+        spot = np.asarray(maker_pos, dtype=float) + [-self.style.behind_m, 0.0, self.style.height_m]
+        self.spot = spot + [0.0, 0.01 * rng.normal(), 0.0]
+        self.particle_ml = particle_ml
+        self.goal_ml = TARGET_ML
+        self.step = Step.LIFT
+        self.position = self.start.copy()
+        self.angle = 0.0  # tilt about world y [rad]
+        self._t_step = 0.0
+        self._left_seen_at: float | None = None  # when leaving was first noticed
+        self._left_history: list[tuple[float, int]] = []
+        self._seen = 0  # particles noticed leaving so far
+        self._seen_before = 0
+        self._flow_window: list[tuple[float, int]] = []
+        self._last_outflow_s = 0.0
+        self._phase = rng.uniform(0, 2 * math.pi, 3)
+        self.believed_ml = 0.0
+
+    @property
+    def axis(self) -> np.ndarray:
+        return np.array([math.sin(self.angle), 0.0, math.cos(self.angle)])
+
+    def _move_towards(self, goal: np.ndarray, speed: float) -> bool:
+        delta = goal - self.position
+        dist = float(np.linalg.norm(delta))
+        step = speed * self.dt
+        if dist <= step:
+            self.position = goal.copy()
+            return True
+        self.position = self.position + delta / dist * step
+        return False
+
+    def _perceived_left(self, p: Perception) -> int:
+        """Particles the person has noticed leaving: what left ``reaction_s`` ago."""
+        self._left_history.append((p.time_s, p.left_cup))
+        horizon = p.time_s - self.style.reaction_s
+        while self._left_history and self._left_history[0][0] <= horizon:
+            self._seen = self._left_history.pop(0)[1]
+        return self._seen
+
+    def target(self, p: Perception) -> tuple[np.ndarray, np.ndarray]:
+        """Where the cup should be this cycle: bottom-centre position [m], axis (unit)."""
+        s = self.style
+        self._t_step += self.dt
+        seen = self._perceived_left(p)
+        self.believed_ml = seen * self.particle_ml * (1.0 + s.volume_bias)
+        if self.step is Step.LIFT:
+            if self._move_towards(self.start + [0.0, 0.0, 0.08], 0.5 * s.speed_m_s):
+                self._next(Step.CARRY)
+        elif self.step is Step.CARRY:
+            wobble = s.path_noise_m * np.sin(2 * math.pi * 0.7 * self._t_step + self._phase)
+            if self._move_towards(self.spot, s.speed_m_s) and self._t_step > 0.3:
+                self._next(Step.TILT)
+            self.position = self.position + wobble * self.dt * 5.0
+        elif self.step is Step.TILT:
+            # quick to about 70 degrees, then carefully: people slow down where they expect
+            # the liquid to come
+            rate = s.tilt_rate_rad_s if self.angle < math.radians(70) else 0.35 * s.tilt_rate_rad_s
+            self.angle = min(self.angle + rate * self.dt, math.radians(150))
+            if seen > 0:
+                self._next(Step.HOLD)
+                self._last_outflow_s = p.time_s
+        elif self.step is Step.HOLD:
+            if seen > self._seen_before:
+                self._last_outflow_s = p.time_s
+            self._seen_before = seen
+            if p.time_s - self._last_outflow_s > 0.6:  # the flow stopped: tilt a little more
+                self.angle = min(self.angle + 0.3 * s.tilt_rate_rad_s * self.dt, math.radians(150))
+            if self.believed_ml + self._expected_more_ml(p.time_s, seen) >= self.goal_ml:
+                self._next(Step.TILT_BACK)
+        elif self.step is Step.TILT_BACK:
+            self.angle = max(0.0, self.angle - TILT_BACK_RAD_S * self.dt)
+            if self.angle == 0.0:
+                self._next(Step.RETURN)
+        elif self.step is Step.RETURN:
+            if self._move_towards(self.start + [0.0, 0.0, 0.06], s.speed_m_s):
+                self._next(Step.SET_DOWN)
+        elif self.step is Step.SET_DOWN:
+            self._move_towards(self.start + [0.0, 0.0, -0.002], 0.05)
+            if p.cup_supported and self._t_step > 0.5:
+                self._next(Step.DONE)
+        return self.position.copy(), self.axis
+
+    def _expected_more_ml(self, now_s: float, seen: int) -> float:
+        """What the person expects still to come out while reacting and tilting back: the
+        flow they see (over the last 0.2 s) times their reaction time plus ~0.3 s."""
+        self._flow_window.append((now_s, seen))
+        while self._flow_window and self._flow_window[0][0] < now_s - 0.2:
+            self._flow_window.pop(0)
+        (t0, n0), (t1, n1) = self._flow_window[0], self._flow_window[-1]
+        if t1 <= t0:
+            return 0.0
+        rate_ml_s = (n1 - n0) / (t1 - t0) * self.particle_ml * (1.0 + self.style.volume_bias)
+        return rate_ml_s * (self.style.reaction_s + 0.3)
+
+    def _next(self, step: Step) -> None:
+        self.step = step
+        self._t_step = 0.0
+
+    @property
+    def done(self) -> bool:
+        return self.step is Step.DONE
+
+    def believes_failed(self, spilled_seen: bool) -> bool:
+        """Would this person repeat the trial? If they saw liquid miss the maker, or their
+        impression of the poured volume is off by more than half the goal."""
+        return spilled_seen or abs(self.believed_ml - self.goal_ml) > 0.5 * self.goal_ml
