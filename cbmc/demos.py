@@ -23,6 +23,7 @@ import numpy as np
 
 from cbmc.constraints import TaskConstraint, VelocityLimits
 from cbmc.controller import Observation, PhaseController
+from cbmc.episode import episode_context
 from cbmc.kinematics import Pose
 from cbmc.tasks import AxisComponent, PointFeature, RelativePosition
 from robots.arm import load_arm
@@ -119,28 +120,17 @@ def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> di
         "task_time_s": plant.time_s,
         "finished": person.done,
     }
-    import json
-
-    from cbmc import __version__
-
-    attrs = {
-        "participant": PARTICIPANTS[spec.participant].name,
-        "condition": f"fill-{FILLS[spec.condition]:.2f}",
-        "block": spec.block + 1,
-        "repetition": spec.repetition + 1,
-        "attempt": attempt,
-        "scene": config.kind,
-        "fill": config.fill,
-        "cup_start_xy_m": list(config.cup_xy),
-        "seed": spec.seed,
-        "particle_ml": particle_ml,
-        "capacity_ml": config.cup.capacity_m3 * 1e6,
-        "cup_height_m": config.cup.height,
-        "target_pos_m": list(maker),
-        "dt_s": plant.dt,
-        "code_version": __version__,
-        "result": json.dumps(outcome),
-    }
+    attrs = episode_context(
+        config,
+        particle_ml,
+        maker,
+        outcome,
+        participant=PARTICIPANTS[spec.participant].name,
+        condition=f"fill-{FILLS[spec.condition]:.2f}",
+        block=spec.block + 1,
+        repetition=spec.repetition + 1,
+        attempt=attempt,
+    )
     return {
         "name": spec.name + (f"_repeat{attempt}" if attempt else ""),
         "data": recorder.data(plant.events.intervals()),

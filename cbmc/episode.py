@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +41,6 @@ class EpisodeResult:
     failed_cycles: int
     target_pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the target's top centre
     wall_time_s: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def poured_ml(self) -> float:
@@ -87,7 +86,6 @@ class EpisodeResult:
             ],
             "failed_cycles": self.failed_cycles,
             "wall_time_s": round(self.wall_time_s, 2),
-            **self.extra,
         }
 
 
@@ -178,36 +176,54 @@ def load_bounds(path: str | Path) -> dict[str, object]:
     return data
 
 
+def episode_context(
+    config: SceneConfig,
+    particle_ml: float,
+    target_pos_m: Any,
+    outcome: dict[str, Any],
+    **attrs: Any,
+) -> dict[str, Any]:
+    """The attributes recorded with every episode: its scene, units and outcome."""
+    import json
+
+    from cbmc import __version__
+
+    return {
+        "scene": config.kind,
+        "fill": config.fill,
+        "cup_start_xy_m": list(config.cup_xy),
+        "seed": config.seed,
+        "particle_ml": particle_ml,
+        "capacity_ml": config.cup.capacity_m3 * 1e6,
+        "cup_height_m": config.cup.height,
+        "target_pos_m": [float(v) for v in target_pos_m],
+        "dt_s": 0.001,
+        "code_version": __version__,
+        "result": json.dumps(outcome),
+        **attrs,
+    }
+
+
 def record_episode(
     path: str | Path,
     result: EpisodeResult,
-    recorder: object,
+    recorder: Any,
     frame_path: str | Path | None = None,
     name: str | None = None,
     **attrs: Any,
 ) -> str:
     """Append a recorded episode with its context to the HDF5 store at ``path``."""
-    import json
-
-    from cbmc import __version__
     from robots.recording import EpisodeStore
 
     store = EpisodeStore(path, attrs={"format": "cbmc-episodes-1"})
     name = name or f"episode_{len(store):05d}"
-    context = {
-        "scene": result.config.kind,
-        "fill": result.config.fill,
-        "cup_start_xy_m": list(result.config.cup_xy),
-        "seed": result.config.seed,
-        "particle_ml": result.particle_ml,
-        "capacity_ml": result.config.cup.capacity_m3 * 1e6,
-        "cup_height_m": result.config.cup.height,
-        "target_pos_m": list(result.target_pos_m),
-        "dt_s": 0.001,
-        "code_version": __version__,
-        "motion_frame": str(frame_path) if frame_path else None,
-        "result": json.dumps(result.to_dict()),
+    context = episode_context(
+        result.config,
+        result.particle_ml,
+        result.target_pos_m,
+        result.to_dict(),
+        motion_frame=str(frame_path) if frame_path else None,
         **attrs,
-    }
+    )
     store.write_episode(name, recorder.data(result.events), context)
     return name
