@@ -12,13 +12,8 @@ import pytest
 from cbmc.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNNER_LAYER = {
-    "cli.py",
-    "demo.py",
-    "__main__.py",
-    "episode.py",
-    "video.py",
-}  # may bring cbmc, robots, learners together
+# the runner layer may bring cbmc, robots and learners together
+RUNNER_LAYER = {"cli.py", "demo.py", "demos.py", "__main__.py", "episode.py", "video.py"}
 
 
 def imported_packages(path: Path) -> set[str]:
