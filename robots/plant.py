@@ -33,7 +33,10 @@ class PlantObservation:
     scale_force: np.ndarray | None  # (3,) [N] under the glass (glass scene only)
 
 
-ROTATION_THRESHOLD_RAD_S = 0.3
+EVENT_OPTIONS = {"rotation_threshold_rad_s": 0.3}
+"""Detector settings of the plant. Tilting faster than 0.3 rad/s is a rotation: while phase 1
+carries the cup within its upright band (+-2.7 deg) it tilts at up to ~0.22 rad/s
+(docs/plant.md). Pass the same to ``robots.events.detect_offline`` for a recording."""
 
 
 class PouringPlant:
@@ -72,24 +75,20 @@ class PouringPlant:
             self._surfaces.append((TABLE_TOP_M + cfg.maker_height, cfg.target_xy, cfg.maker_radius))
         self.capacity_m3 = cfg.cup.capacity_m3
         self.particle_volume_m3 = scene.particle_volume_m3
-        self.reset()
         if cfg.kind == "pancake":
             top = cfg.maker_height
-            region = TargetRegion(
+            self._target_region = TargetRegion(
                 cfg.target_xy, cfg.maker_radius, top - 0.005, top + 6 * cfg.liquid.radius
             )
         else:
-            region = TargetRegion(cfg.target_xy, cfg.glass_radius, 0.02, 0.02 + cfg.glass_height)
-        self.classifier = ParticleClassifier(
-            n, cfg.cup.radius, cfg.cup.height, cfg.liquid.radius, region
-        )
-        # Tilting faster than 0.3 rad/s is a rotation: while phase 1 carries the cup within
-        # its upright band (+-2.7 deg) it tilts at up to ~0.22 rad/s (docs/plant.md).
-        self.events = EventDetectors(self.dt, rotation_threshold_rad_s=ROTATION_THRESHOLD_RAD_S)
-        self.signals = self._signals()
+            self._target_region = TargetRegion(
+                cfg.target_xy, cfg.glass_radius, 0.02, 0.02 + cfg.glass_height
+            )
+        self.reset()
 
     def reset(self) -> None:
-        """Back to the start: the arm holding the cup on the table, the liquid at rest in it."""
+        """Back to the start: the arm holding the cup on the table, the liquid at rest in it,
+        every particle in the cup, no events."""
         d = self.data
         mujoco.mj_resetData(self.model, d)
         d.qpos[self._arm_qpos] = self.scene.q0
@@ -99,6 +98,16 @@ class PouringPlant:
         position = d.site_xpos[self._target_site].copy()
         rotation.flags.writeable = position.flags.writeable = False
         self._target_pose = (rotation, position)
+        cfg = self.scene.config
+        self.classifier = ParticleClassifier(
+            self.n_particles,
+            cfg.cup.radius,
+            cfg.cup.height,
+            cfg.liquid.radius,
+            self._target_region,
+        )
+        self.events = EventDetectors(self.dt, **EVENT_OPTIONS)
+        self.signals = self._signals()
 
     # -- measurements ---------------------------------------------------------------------------
     @property

@@ -18,7 +18,7 @@ from cbmc.episode import run_episode, scene_for_seed
 from robots import load_arm
 from robots.events import detect_offline
 from robots.liquid import ParticleState
-from robots.plant import PouringPlant
+from robots.plant import EVENT_OPTIONS, PouringPlant
 from robots.scene import (
     CupGeometry,
     LiquidSpec,
@@ -151,7 +151,7 @@ def test_online_and_offline_event_detection_agree(recorded):
     result, log = recorded
     dt = 0.001
     t0 = log["times"][0]
-    offline = detect_offline(log["signals"], dt, t0_s=t0, rotation_threshold_rad_s=0.3)
+    offline = detect_offline(log["signals"], dt, t0_s=t0, **EVENT_OPTIONS)
     for name, intervals in result.events.items():
         online = [
             (round(i.start_s, 6), None if i.end_s is None else round(i.end_s, 6)) for i in intervals
@@ -261,3 +261,15 @@ def test_video_is_written(tmp_path):
 
     frames = imageio.get_reader(out).count_frames()
     assert math.isclose(frames, 30 * (0.5 + 1.5), abs_tol=3)  # 30 fps over run + settle
+
+
+def test_reset_returns_to_the_start():
+    plant = PouringPlant(build_scene(SceneConfig(fill=0.2)))
+    start_q = plant.arm_q()
+    for _ in range(200):
+        plant.step(np.full(7, 0.2))
+    assert not np.allclose(plant.arm_q(), start_q)
+    plant.reset()
+    assert plant.time_s == 0.0 and np.allclose(plant.arm_q(), start_q)
+    assert plant.counts().in_cup == plant.n_particles
+    assert all(not intervals for intervals in plant.events.intervals().values())
