@@ -228,6 +228,19 @@ class PhaseController:
             *self.constraints[position + 1 :],
         )
 
+    def set_row_bounds(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        """Replace g_l, g_u of every task row at once ((p,) arrays, task units): the cheap way
+        for bounds that change every cycle (a streamed learner, a teleoperator). The
+        constraints keep their original bounds in ``constraints``."""
+        lower = np.asarray(lower, dtype=float)
+        upper = np.asarray(upper, dtype=float)
+        p = self._g_lower.size
+        if lower.shape != (p,) or upper.shape != (p,):
+            raise ConfigurationError(f"row bounds must be {p} numbers each")
+        check_bounds(lower, upper, f"row bounds of phase {self.name!r}")
+        np.clip(lower, -INF, INF, out=self._g_lower)
+        np.clip(upper, -INF, INF, out=self._g_upper)
+
     def _constraint_index(self, index: int | str) -> int:
         if isinstance(index, str):
             names = [c.name for c in self.constraints]

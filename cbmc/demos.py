@@ -98,8 +98,7 @@ def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> di
             )
         )
         goal = np.concatenate([position, 0.108 * axis])
-        for i in range(6):
-            controller.set_task_bounds(i, goal[i] - half[i], goal[i] + half[i])
+        controller.set_row_bounds(goal - half, goal + half)
         c_dot, _ = controller.compute(Observation(plant.arm_q(), frames))
         plant.step(c_dot)
         recorder(plant, c_dot)

@@ -411,3 +411,17 @@ def test_gain_and_weights_set_the_convergence_rate(solver, gain):
     rate = dt * gain * (w + mu) / (w + 2 * mu)
     expected = g + (e0 - g) * (1.0 - rate) ** steps
     assert controller.task_values[0] == pytest.approx(expected, abs=1e-7)
+
+
+def test_row_bounds_can_change_every_cycle(cup):
+    controller = PhaseController(cup, pouring_constraints([0, 0, 0.2], [0, 0, H]), dt=0.01)
+    q = configuration_from_pose(np.eye(3), MAKER.translation + [0, 0, 0.2])
+    lower = np.array([-0.01, -0.01, 0.29, -0.01, -0.01, H - 0.002])
+    upper = lower + [0.02, 0.02, 0.02, 0.02, 0.02, 0.002]
+    controller.set_row_bounds(lower, upper)
+    run(controller, cup, q, steps=1500, dt=0.01)
+    assert controller.task_values[2] == pytest.approx(0.29, abs=1e-4)
+    with pytest.raises(ConfigurationError, match="lower bound"):
+        controller.set_row_bounds(upper, lower)
+    with pytest.raises(ConfigurationError, match="6 numbers"):
+        controller.set_row_bounds(lower[:3], upper[:3])
