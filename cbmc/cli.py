@@ -163,6 +163,12 @@ def _demos_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demos_record(args: argparse.Namespace) -> int:
+    from cbmc.teleop import record_interactive
+
+    return record_interactive(args.out, args.fill, args.seed, args.participant)
+
+
 def _solvers(args: argparse.Namespace) -> int:
     from cbmc.qp.backends import available_solvers
 
@@ -225,6 +231,14 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--seed", type=int, default=0)
     generate.add_argument("--workers", type=int, default=1)
     generate.set_defaults(run=_demos_generate)
+    record = demo_commands.add_parser(
+        "record", help="pour by hand (keyboard) in the MuJoCo viewer and record the episode"
+    )
+    record.add_argument("--out", required=True, metavar="FILE.h5")
+    record.add_argument("--fill", type=float, default=0.5)
+    record.add_argument("--seed", type=int, default=0)
+    record.add_argument("--participant", default="human")
+    record.set_defaults(run=_demos_record)
     features = demo_commands.add_parser(
         "features", help="segment recorded episodes and write the feature table (CSV)"
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import Counter
 
 import numpy as np
+import pytest
 
 from cbmc.demos import FILLS, protocol, run_trial
 from robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception, Step
@@ -52,3 +53,33 @@ def test_one_demonstration_in_the_plant_is_a_full_pour():
     lift = data["events"]["lift"]
     assert len(lift) >= 1 and np.isfinite(lift[0, 1])  # the cup was set down again
     assert trial["attrs"]["participant"] == PARTICIPANTS[spec.participant].name
+
+
+def test_keyboard_teleoperation_keys_move_the_target():
+    import math
+
+    from cbmc import teleop
+
+    t = teleop.KeyboardTeleop(np.array([0.4, -0.2, 0.0]))
+    for key in (teleop.KEY_UP, teleop.KEY_UP, teleop.KEY_LEFT, teleop.KEY_PAGE_UP):
+        t.on_key(key)
+    np.testing.assert_allclose(t.position, [0.42, -0.19, 0.01])
+    for _ in range(40):
+        t.on_key(teleop.KEY_T)
+    assert t.tilt_rad == pytest.approx(teleop.MAX_TILT_RAD)
+    t.on_key(teleop.KEY_G)
+    assert t.tilt_rad == pytest.approx(teleop.MAX_TILT_RAD - math.radians(5))
+    np.testing.assert_allclose(np.linalg.norm(t.axis), 1.0)
+    t.on_key(ord("X"))  # unknown keys change nothing
+    assert not t.finished
+    t.on_key(teleop.KEY_ENTER)
+    assert t.finished and t.save
+
+
+def test_recording_by_hand_needs_a_display(monkeypatch, capsys):
+    from cbmc.cli import main
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["demos", "record", "--out", "unused.h5"]) == 2
+    assert "no display" in capsys.readouterr().err

@@ -13,7 +13,15 @@ from cbmc.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 # the runner layer may bring cbmc, robots and learners together
-RUNNER_LAYER = {"cli.py", "demo.py", "demos.py", "__main__.py", "episode.py", "video.py"}
+RUNNER_LAYER = {
+    "cli.py",
+    "demo.py",
+    "demos.py",
+    "__main__.py",
+    "episode.py",
+    "teleop.py",
+    "video.py",
+}
 
 
 def imported_packages(path: Path) -> set[str]:
