@@ -23,7 +23,7 @@ import numpy as np
 
 from cbmc.constraints import TaskConstraint, VelocityLimits
 from cbmc.controller import Observation, PhaseController
-from cbmc.episode import episode_context
+from cbmc.episode import episode_context, plant_outcome
 from cbmc.kinematics import Pose
 from cbmc.tasks import AxisComponent, PointFeature, RelativePosition
 from robots.arm import load_arm
@@ -33,6 +33,8 @@ from robots.recording import EpisodeRecorder, EpisodeStore
 from robots.scene import SceneConfig, attach_cup, build_scene, random_cup_xy
 
 FILLS = (0.20, 0.36, 0.52, 0.68, 0.84, 1.00)
+TRACKING_HALF_WIDTH = np.array([0.002, 0.002, 0.002, 0.003, 0.003, 0.003])
+"""How closely the arm follows a teleoperator's target: position [m], axis rows [m]."""
 BLOCKS, REPETITIONS = 6, 5
 
 
@@ -61,9 +63,9 @@ def protocol(participants: int, seed: int = 0) -> list[TrialSpec]:
     return specs
 
 
-def tracking_controller(arm: Any) -> PhaseController:
+def tracking_controller(arm: Any, cup_height_m: float = 0.108) -> PhaseController:
     """Cup bottom position (3 rows) and cup axis (3 rows of e3 = C_T - C_B) near targets."""
-    bottom, top = PointFeature("cup"), PointFeature("cup", (0.0, 0.0, 0.108))
+    bottom, top = PointFeature("cup"), PointFeature("cup", (0.0, 0.0, cup_height_m))
     axis = RelativePosition(top, bottom)
     rows = [AxisComponent(bottom, a) for a in "xyz"] + [AxisComponent(axis, a) for a in "xyz"]
     constraints = [TaskConstraint(row, -1.0, 1.0, gain=4.0) for row in rows]
@@ -79,7 +81,7 @@ def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> di
     )
     arm = attach_cup(load_arm("panda"))
     plant = PouringPlant(build_scene(config, arm=arm))
-    controller = tracking_controller(arm)
+    controller = tracking_controller(arm, config.cup.height)
     _, start = plant.cup_pose()
     maker = plant.target_pose()[1]
     person = NaiveDemonstrator(
@@ -87,7 +89,7 @@ def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> di
     )
     frames = {plant.scene.target_name: Pose(*plant.target_pose())}
     recorder = EpisodeRecorder(particle_rate_hz=20.0)
-    half = np.array([0.002, 0.002, 0.002, 0.003, 0.003, 0.003])
+    height = config.cup.height
     steps = int(max_time_s / plant.dt)
     for _ in range(steps):
         counts = plant.counts()
@@ -97,8 +99,8 @@ def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> di
                 plant.time_s, cup_pos, counts.total - counts.in_cup, plant.signals.cup_supported
             )
         )
-        goal = np.concatenate([position, 0.108 * axis])
-        controller.set_row_bounds(goal - half, goal + half)
+        goal = np.concatenate([position, height * axis])
+        controller.set_row_bounds(goal - TRACKING_HALF_WIDTH, goal + TRACKING_HALF_WIDTH)
         c_dot, _ = controller.compute(Observation(plant.arm_q(), frames))
         plant.step(c_dot)
         recorder(plant, c_dot)
@@ -111,14 +113,7 @@ def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> di
     plant.events.finish(plant.time_s + plant.dt)
     counts = plant.counts()
     particle_ml = plant.particle_volume_m3 * 1e6
-    outcome = {
-        "poured_ml": counts.poured * particle_ml,
-        "spilled_ml": counts.spilled * particle_ml,
-        "in_cup_ml": counts.in_cup * particle_ml,
-        "particles": counts.to_dict(),
-        "task_time_s": plant.time_s,
-        "finished": person.done,
-    }
+    outcome = plant_outcome(plant, person.done)
     attrs = episode_context(
         config,
         particle_ml,

@@ -176,6 +176,20 @@ def load_bounds(path: str | Path) -> dict[str, object]:
     return data
 
 
+def plant_outcome(plant: PouringPlant, finished: bool) -> dict[str, Any]:
+    """What an episode poured, spilled and kept, for records made outside ``run_episode``."""
+    counts = plant.counts()
+    ml = plant.particle_volume_m3 * 1e6
+    return {
+        "poured_ml": counts.poured * ml,
+        "spilled_ml": counts.spilled * ml,
+        "in_cup_ml": counts.in_cup * ml,
+        "particles": counts.to_dict(),
+        "task_time_s": plant.time_s,
+        "finished": finished,
+    }
+
+
 def episode_context(
     config: SceneConfig,
     particle_ml: float,

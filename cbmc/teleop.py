@@ -89,8 +89,8 @@ def record_interactive(
     import mujoco.viewer
 
     from cbmc.controller import Observation
-    from cbmc.demos import tracking_controller
-    from cbmc.episode import episode_context, scene_for_seed
+    from cbmc.demos import TRACKING_HALF_WIDTH, tracking_controller
+    from cbmc.episode import episode_context, plant_outcome, scene_for_seed
     from cbmc.kinematics import Pose
     from robots.arm import load_arm
     from robots.plant import PouringPlant
@@ -100,18 +100,17 @@ def record_interactive(
     config = scene_for_seed(seed, fill)
     arm = attach_cup(load_arm("panda"))
     plant = PouringPlant(build_scene(config, arm=arm))
-    controller = tracking_controller(arm)
+    controller = tracking_controller(arm, config.cup.height)
     teleop = KeyboardTeleop(plant.cup_pose()[1] + [0.0, 0.0, 0.002])
     frames = {plant.scene.target_name: Pose(*plant.target_pose())}
     recorder = EpisodeRecorder(particle_rate_hz=20.0)
-    half = np.array([0.002, 0.002, 0.002, 0.003, 0.003, 0.003])
     with mujoco.viewer.launch_passive(
         plant.model, plant.data, key_callback=teleop.on_key
     ) as viewer:
         wall = time.perf_counter()
         while viewer.is_running() and not teleop.finished:
-            goal = np.concatenate([teleop.position, 0.108 * teleop.axis])
-            controller.set_row_bounds(goal - half, goal + half)
+            goal = np.concatenate([teleop.position, config.cup.height * teleop.axis])
+            controller.set_row_bounds(goal - TRACKING_HALF_WIDTH, goal + TRACKING_HALF_WIDTH)
             c_dot, _ = controller.compute(Observation(plant.arm_q(), frames))
             plant.step(c_dot)
             recorder(plant, c_dot)
@@ -124,16 +123,8 @@ def record_interactive(
         print("not recorded (escape or window closed)", file=sys.stderr)
         return 1
     plant.events.finish(plant.time_s + plant.dt)
-    counts = plant.counts()
     particle_ml = plant.particle_volume_m3 * 1e6
-    outcome = {
-        "poured_ml": counts.poured * particle_ml,
-        "spilled_ml": counts.spilled * particle_ml,
-        "in_cup_ml": counts.in_cup * particle_ml,
-        "particles": counts.to_dict(),
-        "task_time_s": plant.time_s,
-        "finished": True,
-    }
+    outcome = plant_outcome(plant, finished=True)
     store = EpisodeStore(out, attrs={"format": "cbmc-episodes-1", "kind": "demonstrations"})
     name = f"{participant}_{len(store):04d}"
     store.write_episode(
