@@ -148,11 +148,12 @@ class PouringPlant:
             d.site_xpos[self._target_site].copy(),
         )
 
-    def cup_supported(self) -> bool:
+    def cup_supported(self, pose: tuple[np.ndarray, np.ndarray] | None = None) -> bool:
         """True while the cup stands on a surface: its lowest point [m] is within
         ``SUPPORT_GAP_M`` above the table, or above the maker's top where it is over it.
-        (Geometric, because the held cup hovers 1 mm above the table at the start.)"""
-        rotation, origin = self.cup_pose()
+        (Geometric, because the held cup hovers 1 mm above the table at the start.)
+        ``pose``: the cup pose if already read this step."""
+        rotation, origin = pose if pose is not None else self.cup_pose()
         axis = rotation[:, 2]
         spread = self._cup_outer_radius * math.sqrt(max(0.0, 1.0 - axis[2] ** 2))
         bottom = origin[2] - spread
@@ -197,25 +198,26 @@ class PouringPlant:
         d = self.data
         d.ctrl[self._actuators] = q_dot
         mujoco.mj_step(self.model, d)
-        rotation, origin = self.cup_pose()
-        self.classifier.update(
-            self.particle_positions(), self.particle_velocities(), rotation, origin
-        )
-        self.signals = self._signals()
+        pose = self.cup_pose()  # read once per step: the classifier and the signals share it
+        self.classifier.update(self.particle_positions(), self.particle_velocities(), *pose)
+        self.signals = self._signals(pose)
         self.events.update(self.time_s, self.signals)
 
-    def tilt_rate(self) -> float:
+    def tilt_rate(self, rotation: np.ndarray | None = None) -> float:
         """How fast the cup tilts [rad/s]: its angular speed about horizontal-ish axes, i.e.
         without the spin about its own (symmetry) axis, which pours nothing."""
         omega = self.cup_twist()[3:]
-        axis = self.data.site_xmat[self._cup_site].reshape(3, 3)[:, 2]
+        if rotation is None:
+            rotation = self.data.site_xmat[self._cup_site].reshape(3, 3)
+        axis = rotation[:, 2]
         return float(np.linalg.norm(omega - (omega @ axis) * axis))
 
-    def _signals(self) -> StepSignals:
+    def _signals(self, pose: tuple[np.ndarray, np.ndarray] | None = None) -> StepSignals:
+        pose = pose if pose is not None else self.cup_pose()
         counts = self.classifier.counts()
         return StepSignals(
-            cup_supported=self.cup_supported(),
-            cup_angular_speed=self.tilt_rate(),
+            cup_supported=self.cup_supported(pose),
+            cup_angular_speed=self.tilt_rate(pose[0]),
             in_cup=counts.in_cup,
             landed=counts.landed,
         )
