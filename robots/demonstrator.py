@@ -60,10 +60,10 @@ class Style:
 
 PARTICIPANTS = (
     Style("p1-careful", 0.15, 0.09, 0.12, 0.45, 0.20, 0.00, 0.004, 0.10),
-    Style("p2-quick", 0.30, 0.12, 0.11, 0.90, 0.25, -0.10, 0.008, 0.12),
-    Style("p3-high", 0.22, 0.18, 0.12, 0.70, 0.30, 0.10, 0.006, 0.12),
+    Style("p2-quick", 0.30, 0.11, 0.11, 0.65, 0.25, -0.10, 0.008, 0.12),
+    Style("p3-high", 0.22, 0.13, 0.12, 0.55, 0.30, 0.10, 0.006, 0.12),
     Style("p4-steady", 0.20, 0.10, 0.13, 0.60, 0.18, 0.05, 0.003, 0.08),
-    Style("p5-hasty", 0.35, 0.15, 0.10, 1.20, 0.35, -0.20, 0.012, 0.15),
+    Style("p5-hasty", 0.35, 0.12, 0.10, 0.80, 0.30, -0.15, 0.012, 0.15),
     Style("p6-slow", 0.12, 0.10, 0.12, 0.35, 0.28, 0.15, 0.004, 0.10),
 )
 
@@ -161,7 +161,7 @@ class NaiveDemonstrator:
         elif self.step is Step.TILT:
             # quick to about 70 degrees, then carefully: people slow down where they expect
             # the liquid to come
-            rate = s.tilt_rate_rad_s if self.angle < math.radians(70) else 0.35 * s.tilt_rate_rad_s
+            rate = s.tilt_rate_rad_s if self.angle < math.radians(70) else 0.25 * s.tilt_rate_rad_s
             self.angle = min(self.angle + rate * self.dt, math.radians(150))
             if seen > 0:
                 self._next(Step.HOLD)
@@ -189,7 +189,7 @@ class NaiveDemonstrator:
 
     def _expected_more_ml(self, now_s: float, seen: int) -> float:
         """What the person expects still to come out while reacting and tilting back: the
-        flow they see (over the last 0.2 s) times their reaction time plus ~0.3 s."""
+        flow they see (over the last 0.2 s) times their reaction time plus ~0.5 s."""
         self._flow_window.append((now_s, seen))
         while self._flow_window and self._flow_window[0][0] < now_s - 0.2:
             self._flow_window.pop(0)
@@ -197,7 +197,7 @@ class NaiveDemonstrator:
         if t1 <= t0:
             return 0.0
         rate_ml_s = (n1 - n0) / (t1 - t0) * self.particle_ml * (1.0 + self.style.volume_bias)
-        return rate_ml_s * (self.style.reaction_s + 0.3)
+        return rate_ml_s * (self.style.reaction_s + 0.5)
 
     def _next(self, step: Step) -> None:
         self.step = step
