@@ -1,10 +1,10 @@
 """The feature table of paper 002 (Table I; Sec. IV-D) from recorded episodes.
 
 Per phase, the 14 constraint parameters: the relative positions of the three control points
-at the end of the phase, e1 = C_B - M_T, e2 = C_T - M_T, e3 = C_T - C_B (9 numbers, world
-x/y/z); the minimum and maximum over the phase of the cup's linear and angular velocity
-components (4); and the waiting time, how long the cup stayed still (every linear component
-within +-delta_v, every angular one within +-delta_omega) at the end of the phase (1). Plus
+at the end of the phase (in the pouring phase: at its deepest tilt, see ``POSE_AT``),
+e1 = C_B - M_T, e2 = C_T - M_T, e3 = C_T - C_B (9 numbers, world x/y/z); the minimum and maximum over the phase of the cup's linear and angular velocity
+components (4); and the waiting time, the longest time the cup stayed still in the phase (every
+linear component within +-delta_v, every angular one within +-delta_omega) (1). Plus
 the environment variables (fill volume, cup start position) and the outcome. Column names
 are motion-frame parameter names, ``<phase>/<parameter>``, so a learner's output binds a
 frame directly; the names follow ``motionframes/pour.yaml``.
@@ -55,20 +55,36 @@ def quat_to_axis(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
 
 
+POSE_AT = ("end", "deepest-tilt", "end")
+"""Where each segmented phase's relative positions are read: at the end of phases 1 and 3;
+in the pouring phase at its deepest tilt, the pose the person held while liquid flowed (the
+end of "leaving" falls in the tilt back, a pose no controller should aim for)."""
+
+
 def phase_parameters(
     traj: Trajectory,
     start_s: float,
     end_s: float,
     delta_v: float = 0.005,
     delta_omega: float = 0.02,
+    pose_at: str = "end",
 ) -> dict[str, float]:
-    """The 14 parameters of one phase [start_s, end_s)."""
+    """The 14 parameters of one phase [start_s, end_s): relative positions at ``pose_at``
+    ("end" or "deepest-tilt"), velocity extremes over the phase, and the wait: the longest
+    stretch [s] the cup stood still in the phase (every |v_i| <= delta_v [m/s], every
+    |omega_i| <= delta_omega [rad/s]), the convergence period of paper 002's Algorithm 1."""
     inside = (traj.time_s >= start_s) & (traj.time_s < end_s)
     if not inside.any():
         raise ValueError(f"no samples between {start_s} s and {end_s} s")
-    last = np.flatnonzero(inside)[-1]
-    bottom = traj.cup_pos[last]
-    top = bottom + traj.cup_height_m * traj.cup_axis[last]
+    index = np.flatnonzero(inside)
+    if pose_at == "end":
+        at = index[-1]
+    elif pose_at == "deepest-tilt":
+        at = index[int(np.argmin(traj.cup_axis[index, 2]))]
+    else:
+        raise ValueError(f"pose_at is {pose_at!r}; allowed: 'end', 'deepest-tilt'")
+    bottom = traj.cup_pos[at]
+    top = bottom + traj.cup_height_m * traj.cup_axis[at]
     vectors = {"e1": bottom - traj.target_pos, "e2": top - traj.target_pos, "e3": top - bottom}
     out: dict[str, float] = {}
     for key, names in POINT_ROWS.items():
@@ -82,11 +98,16 @@ def phase_parameters(
     still = (np.abs(twist[:, :3]) <= delta_v).all(axis=1) & (
         np.abs(twist[:, 3:]) <= delta_omega
     ).all(axis=1)
-    moving = np.flatnonzero(~still)
-    first_still = moving[-1] + 1 if len(moving) else 0
-    times = traj.time_s[inside]
-    out["wait"] = float(end_s - times[first_still]) if first_still < len(times) else 0.0
+    dt = float(np.median(np.diff(traj.time_s))) if len(traj.time_s) > 1 else 0.0
+    out["wait"] = _longest_run(still) * dt
     return out
+
+
+def _longest_run(flags: np.ndarray) -> int:
+    """Length of the longest run of True in a boolean array."""
+    padded = np.concatenate([[0], flags.astype(np.int8), [0]])
+    edges = np.flatnonzero(np.diff(padded))
+    return int((edges[1::2] - edges[::2]).max()) if len(edges) else 0
 
 
 def episode_row(
@@ -101,7 +122,7 @@ def episode_row(
     row["flag"] = segmentation.reason
     for index, phase in enumerate(phase_names):
         params = (
-            phase_parameters(traj, *segmentation.phase(index))
+            phase_parameters(traj, *segmentation.phase(index), pose_at=POSE_AT[index])
             if segmentation.bounds is not None
             else {}
         )

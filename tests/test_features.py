@@ -86,6 +86,24 @@ def test_phase_parameters_of_a_known_trajectory():
     assert p["wait"] == pytest.approx(1.0, abs=1e-3)  # still for the last second
     first = phase_parameters(traj, 0.0, 1.0)
     assert first["wait"] == 0.0 and first["max-rot-velocity"] == 0.0
+    # the longest still stretch counts, wherever it lies in the phase
+    assert phase_parameters(traj, 1.5, 3.0)["wait"] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_deepest_tilt_pose_of_the_pouring_phase():
+    """The cup turns 0.5 rad during [1, 2) s and stays there; tilted back at the end it
+    would read upright, the deepest tilt reads 0.5 rad wherever the phase ends."""
+    base = synthetic()
+    angle = np.where(base.time_s < 2.5, np.arccos(base.cup_axis[:, 2]), 0.0)
+    axis = np.stack([np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=1)
+    traj = Trajectory(base.time_s, base.cup_pos, axis, base.cup_twist, base.target_pos)
+    end = phase_parameters(traj, 0.0, 3.0)
+    deepest = phase_parameters(traj, 0.0, 3.0, pose_at="deepest-tilt")
+    assert end["cup-top-above-bottom"] == pytest.approx(0.108)
+    assert deepest["cup-top-above-bottom"] == pytest.approx(0.108 * math.cos(0.5), abs=1e-4)
+    assert deepest["cup-top-behind-bottom"] == pytest.approx(0.108 * math.sin(0.5), abs=1e-4)
+    with pytest.raises(ValueError, match="allowed"):
+        phase_parameters(traj, 0.0, 3.0, pose_at="middle")
     assert len(PARAMETERS) == 14
 
 
