@@ -2,9 +2,10 @@
 
 Per phase, the 14 constraint parameters: the relative positions of the three control points
 at the end of the phase (in the pouring phase: at its deepest tilt, see ``POSE_AT``),
-e1 = C_B - M_T, e2 = C_T - M_T, e3 = C_T - C_B (9 numbers, world x/y/z); the minimum and maximum over the phase of the cup's linear and angular velocity
-components (4); and the waiting time, the longest time the cup stayed still in the phase (every
-linear component within +-delta_v, every angular one within +-delta_omega) (1). Plus
+e1 = C_B - M_T, e2 = C_T - M_T, e3 = C_T - C_B (9 numbers, world x/y/z); the minimum and
+maximum over the phase of the cup's linear and angular velocity components (4); and the
+waiting time, the longest time the cup stayed still in the phase (every linear component
+within +-delta_v, every angular one within +-delta_omega) (1). Plus
 the environment variables (fill volume, cup start position) and the outcome. Column names
 are motion-frame parameter names, ``<phase>/<parameter>``, so a learner's output binds a
 frame directly; the names follow ``motionframes/pour.yaml``.

@@ -117,5 +117,6 @@ def context_vector(context: Mapping[str, float], environment: Sequence[str]) -> 
         raise TableError(f"context lacks {', '.join(missing)} (needs {', '.join(environment)})")
     x = np.array([float(context[name]) for name in environment], dtype=float)
     if not np.isfinite(x).all():
-        raise TableError(f"context has a non-finite value: {dict(zip(environment, x))}")
+        values = dict(zip(environment, x.tolist(), strict=True))
+        raise TableError(f"context has a non-finite value: {values}")
     return x
