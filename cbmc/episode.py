@@ -10,7 +10,7 @@ together: it belongs to the runner layer.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -111,9 +111,11 @@ def run_episode(
     settle_s: float = 1.5,
     on_step: Callable[[PouringPlant], None] | None = None,
     recorder: Callable[[PouringPlant, np.ndarray], None] | None = None,
+    monitors: Sequence[Callable[[PouringPlant], frozenset[str]]] = (),
 ) -> EpisodeResult:
     """Run ``frame`` (bound) in the scene of ``config``. ``on_step(plant)`` is called after
-    every plant step (video frames, progress); ``recorder(plant, command)`` too."""
+    every plant step (video frames, progress); ``recorder(plant, command)`` too. The events
+    ``monitors`` fire after a step reach the sequencer with the plant's own events."""
     import time
 
     wall = time.perf_counter()
@@ -125,13 +127,17 @@ def run_episode(
     failed = 0
     zero = np.zeros(arm.nv)
     steps = int(math.ceil(max_time_s / plant.dt))
+    monitored: frozenset[str] = frozenset()
     for _ in range(steps):
         observation = Observation(plant.arm_q(), frames)
-        c_dot, status = sequencer.step(observation, plant.cup_twist(), plant.events.new_events())
+        events = plant.events.new_events() | monitored
+        c_dot, status = sequencer.step(observation, plant.cup_twist(), events)
         if sequencer.done:
             break
         failed += status is not ControllerStatus.OK
         plant.step(c_dot)
+        if monitors:
+            monitored = frozenset().union(*(monitor(plant) for monitor in monitors))
         if recorder is not None:
             recorder(plant, c_dot)
         if on_step is not None:

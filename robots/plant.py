@@ -111,6 +111,11 @@ class PouringPlant:
 
     # -- measurements ---------------------------------------------------------------------------
     @property
+    def target_region(self) -> TargetRegion:
+        """Where resting particles count as poured (world frame [m])."""
+        return self._target_region
+
+    @property
     def time_s(self) -> float:
         return float(self.data.time)
 

@@ -1,0 +1,340 @@
+"""A resumable evaluation campaign: Algorithm 1 of paper 002 for each condition and episode.
+
+For episode i a context is drawn that no learner saw (fill uniform in [20 %, 100 %], a random
+reachable cup start), the same for every condition, so conditions are compared on the same
+situations. The condition's learner predicts the bounds, the three phases run switching on
+convergence, the episode is recorded (issue-5 format) and segmented like the
+demonstrations. Conditions:
+
+- ``learned``: random-forest bounds (paper 002);
+- ``fixed``: every bound the interquartile range of the demonstrations (paper 002);
+- ``monitored``: learned bounds, and the pouring phase also ends when the pouring monitor
+  fires (target volume out of the cup, or the first spilled particle).
+
+Everything lives under the output folder: ``learners/<name>.joblib`` (fitted once, reused
+on resume), ``episodes.jsonl`` (one line per finished episode: the ledger), and
+``recordings.h5`` (crash-safe episode store). An episode counts as done once its line is in
+the ledger; one recorded but not yet in the ledger (killed in between) is taken from the
+store's attributes, so a killed campaign resumes with no lost and no duplicated episode.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cbmc.errors import CbmcError
+
+CONDITIONS = ("learned", "fixed", "monitored")
+LEARNER_OF = {"learned": "rf", "fixed": "fixed", "monitored": "rf"}
+FILL_RANGE = (0.2, 1.0)
+_STREAM = 0xE7A1  # keeps evaluation contexts apart from the demonstrations' random streams
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode of a campaign; everything a worker needs, picklable."""
+
+    condition: str
+    index: int
+    fill: float
+    cup_xy: tuple[float, float]
+    scene_seed: int
+    frame_path: str
+    learner_path: str
+    monitor_phase: str
+    target_ml: float
+    solver: str = "daqp"
+    record: bool = True
+    particle_rate_hz: float = 10.0
+
+    @property
+    def name(self) -> str:
+        return f"{self.condition}_{self.index:04d}"
+
+
+def draw_context(seed: int, index: int) -> tuple[float, tuple[float, float]]:
+    """Fill (fraction) and cup start (x, y) [m] of episode ``index``: the same for every
+    condition of a campaign with this ``seed``."""
+    from robots.scene import random_cup_xy
+
+    rng = np.random.default_rng([seed, index, _STREAM])
+    fill = float(rng.uniform(*FILL_RANGE))
+    return fill, random_cup_xy(rng)
+
+
+_LEARNERS: dict[str, Any] = {}
+
+
+def _learner(path: str) -> Any:
+    from learners.base import load_learner
+
+    if path not in _LEARNERS:
+        _LEARNERS[path] = load_learner(path)
+    return _LEARNERS[path]
+
+
+def _event_rows(intervals: dict[str, list[Any]]) -> dict[str, np.ndarray]:
+    return {
+        name: np.array(
+            [[i.start_s, np.nan if i.end_s is None else i.end_s] for i in items], dtype=float
+        ).reshape(-1, 2)
+        for name, items in intervals.items()
+    }
+
+
+def run_episode_spec(spec: EpisodeSpec) -> dict[str, Any]:
+    """Run one episode; returns {"line": the ledger entry, "data", "attrs": its recording}.
+    Never raises: a failure comes back as {"error": traceback}."""
+    try:
+        return _run(spec)
+    except Exception:  # an episode that breaks must not take the campaign with it
+        return {"name": spec.name, "error": traceback.format_exc()}
+
+
+def _run(spec: EpisodeSpec) -> dict[str, Any]:
+    from cbmc.episode import episode_context, run_episode
+    from cbmc.evaluation.bounds import frame_bounds, monitored_frame
+    from cbmc.monitors import PouringMonitor
+    from cbmc.motion_frame import load_motion_frame
+    from learners.segmentation import segment
+    from robots.recording import EpisodeRecorder
+    from robots.scene import SceneConfig
+
+    config = SceneConfig(fill=spec.fill, cup_xy=spec.cup_xy, seed=spec.scene_seed)
+    context = {
+        "volume_ml": spec.fill * config.cup.capacity_m3 * 1e6,
+        "cup_x_m": spec.cup_xy[0],
+        "cup_y_m": spec.cup_xy[1],
+    }
+    frame = load_motion_frame(spec.frame_path)
+    intervals = _learner(spec.learner_path).predict_bounds(context)
+    bounds = frame_bounds(frame, intervals)
+    bound = frame.bind(bounds)
+    monitors: list[PouringMonitor] = []
+    if spec.condition == "monitored":
+        bound = monitored_frame(bound, spec.monitor_phase)
+        monitors.append(PouringMonitor(spec.target_ml))
+    recorder = EpisodeRecorder(particle_rate_hz=spec.particle_rate_hz) if spec.record else None
+    result = run_episode(bound, config, solver=spec.solver, recorder=recorder, monitors=monitors)
+    end_time = result.task_time_s + 1.5
+    seg = segment(_event_rows(result.events), end_time)
+    line = {
+        "name": spec.name,
+        "condition": spec.condition,
+        "index": spec.index,
+        "context": context,
+        "fill": spec.fill,
+        "bounds": {k: list(v) if isinstance(v, tuple) else v for k, v in bounds.items()},
+        **result.to_dict(),
+        "target_ml": spec.target_ml,
+        "pouring": seg.valid,
+        "segmentation": {"valid": seg.valid, "reason": seg.reason, "bounds": seg.bounds},
+        "monitor": (
+            {"fired_at_s": monitors[0].fired_at_s, "reason": monitors[0].reason}
+            if monitors
+            else None
+        ),
+    }
+    out: dict[str, Any] = {"name": spec.name, "line": line}
+    if recorder is not None:
+        out["data"] = recorder.data(result.events)
+        out["attrs"] = episode_context(
+            config,
+            result.particle_ml,
+            result.target_pos_m,
+            result.to_dict(),
+            condition=spec.condition,
+            motion_frame=spec.frame_path,
+            evaluation=json.dumps(line),
+        )
+    return out
+
+
+def _read_ledger(path: Path) -> dict[str, dict[str, Any]]:
+    """Finished episodes by name; a last line cut short by a kill is ignored."""
+    done: dict[str, dict[str, Any]] = {}
+    if not path.exists():
+        return done
+    with open(path, encoding="utf-8") as handle:
+        for text in handle:
+            try:
+                line = json.loads(text)
+            except json.JSONDecodeError:
+                continue
+            done[line["name"]] = line
+    return done
+
+
+def _append(path: Path, line: dict[str, Any]) -> None:
+    with open(path, "a", encoding="utf-8") as handle:
+        handle.write(json.dumps(line) + "\n")
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def _terminate_ledger(path: Path) -> None:
+    """A line cut short by a kill would swallow the next one: end it."""
+    if path.exists() and path.stat().st_size:
+        with open(path, "rb+") as handle:
+            handle.seek(-1, os.SEEK_END)
+            if handle.read(1) != b"\n":
+                handle.write(b"\n")
+
+
+class Campaign:
+    """The episodes of ``conditions`` x ``episodes`` under ``out``; ``run()`` does what is
+    left and returns every finished ledger line."""
+
+    def __init__(
+        self,
+        out: str | Path,
+        frame_path: str | Path,
+        learner_paths: dict[str, str | Path],
+        conditions: Iterable[str] = CONDITIONS,
+        episodes: int = 200,
+        seed: int = 1,
+        monitor_phase: str = "tilt-bottle-down",
+        target_ml: float = 54.75,
+        solver: str = "daqp",
+        record: bool = True,
+    ) -> None:
+        self.out = Path(out)
+        self.conditions = tuple(conditions)
+        unknown = [c for c in self.conditions if c not in CONDITIONS]
+        if unknown:
+            raise CbmcError(f"unknown condition {', '.join(unknown)}; allowed: {CONDITIONS}")
+        self.ledger = self.out / "episodes.jsonl"
+        self.errors = self.out / "errors.jsonl"
+        self.store_path = self.out / "recordings.h5"
+        self.record = record
+        self.specs = []
+        for index in range(episodes):
+            fill, cup_xy = draw_context(seed, index)
+            for condition in self.conditions:
+                self.specs.append(
+                    EpisodeSpec(
+                        condition=condition,
+                        index=index,
+                        fill=fill,
+                        cup_xy=cup_xy,
+                        scene_seed=seed * 100_000 + index,
+                        frame_path=str(frame_path),
+                        learner_path=str(learner_paths[LEARNER_OF[condition]]),
+                        monitor_phase=monitor_phase,
+                        target_ml=target_ml,
+                        solver=solver,
+                        record=record,
+                    )
+                )
+
+    def todo(self) -> list[EpisodeSpec]:
+        done = _read_ledger(self.ledger)
+        return [spec for spec in self.specs if spec.name not in done]
+
+    def _recover(self) -> None:
+        """Episodes recorded but missing from the ledger (killed in between) join it."""
+        if not self.record or not self.store_path.exists():
+            return
+        from robots.recording import EpisodeStore
+
+        done = _read_ledger(self.ledger)
+        store = EpisodeStore(self.store_path)
+        for name in store.episodes():
+            if name not in done:
+                _, attrs = store.read_episode(name)
+                _append(self.ledger, json.loads(attrs["evaluation"]))
+
+    def run(
+        self,
+        workers: int = 1,
+        executor: str = "process",
+        progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    ) -> list[dict[str, Any]]:
+        self.out.mkdir(parents=True, exist_ok=True)
+        _terminate_ledger(self.ledger)
+        self._recover()
+        todo = self.todo()
+        store = None
+        if self.record:
+            from robots.recording import EpisodeStore
+
+            store = EpisodeStore(self.store_path, attrs={"format": "cbmc-episodes-1"})
+        for finished, result in enumerate(_execute(todo, workers, executor), start=1):
+            if "error" in result:
+                _append(self.errors, result)
+            else:
+                if store is not None:
+                    store.write_episode(result["name"], result["data"], result["attrs"])
+                _append(self.ledger, result["line"])
+            if progress is not None:
+                progress(finished, len(todo), result)
+        done = _read_ledger(self.ledger)
+        return [done[spec.name] for spec in self.specs if spec.name in done]
+
+
+def _execute(specs: list[EpisodeSpec], workers: int, executor: str) -> Iterator[dict[str, Any]]:
+    if not specs:
+        return
+    if executor == "ray":
+        yield from _execute_ray(specs, workers)
+    elif executor == "process" and workers > 1:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = [pool.submit(run_episode_spec, spec) for spec in specs]
+            for future in as_completed(futures):
+                yield future.result()
+    elif executor == "process":
+        for spec in specs:
+            yield run_episode_spec(spec)
+    else:
+        raise CbmcError(f"unknown executor {executor!r}; allowed: process, ray")
+
+
+def _execute_ray(specs: list[EpisodeSpec], workers: int) -> Iterator[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError:
+        raise CbmcError(
+            "the ray executor needs Ray: pip install 'cbmc[ray]' (or use --executor process)"
+        ) from None
+    started = not ray.is_initialized()
+    if started:
+        address = os.environ.get("RAY_ADDRESS")
+        ray.init(address=address, num_cpus=None if address else workers, log_to_driver=False)
+    remote = ray.remote(num_cpus=1)(run_episode_spec)
+    try:
+        pending = [remote.remote(spec) for spec in specs]
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(ready[0])
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def print_progress(start_s: float) -> Callable[[int, int, dict[str, Any]], None]:
+    """A one-line progress report on stderr: count, elapsed, remaining estimate."""
+
+    def show(finished: int, total: int, result: dict[str, Any]) -> None:
+        elapsed = time.perf_counter() - start_s
+        eta = elapsed / finished * (total - finished)
+        tag = "error" if "error" in result else result["line"]["condition"]
+        print(
+            f"\r[{finished}/{total}] episodes, {elapsed:.0f} s, ~{eta:.0f} s left ({tag})   ",
+            end="" if finished < total else "\n",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return show
