@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from cbmc.errors import CbmcError
 
@@ -176,6 +177,69 @@ def _solvers(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from cbmc.evaluation.evaluate import train
+
+    learner = train(args.learner, args.table, args.out)
+    used = [r for r in learner.fit_report() if r["source"] != "interquartile"]
+    print(f"{args.learner} fitted on {learner.n_samples_} demonstrations -> {args.out}")
+    for row in used:
+        print(f"  {row['variable']:<48} R2_adj {row['r2_adj']:.3f}  rmse {row['rmse']:.4g}")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    import json
+
+    from cbmc.evaluation.evaluate import evaluate
+
+    conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
+    summary = evaluate(
+        args.out,
+        conditions,
+        args.episodes,
+        workers=args.workers,
+        executor=args.executor,
+        learner=args.learner,
+        table=args.table,
+        frame=args.frame,
+        seed=args.seed,
+        record=not args.no_record,
+    )
+    print((Path(args.out) / "table2.md").read_text(encoding="utf-8"))
+    if summary["failed_episodes"]:
+        print(
+            f"{summary['failed_episodes']} episodes failed; see {args.out}/errors.jsonl "
+            "(they are run again when the campaign is resumed)",
+            file=sys.stderr,
+        )
+        return 1
+    if args.json:
+        print(json.dumps(summary["table2"]))
+    return 0
+
+
+def _pour(args: argparse.Namespace) -> int:
+    import os
+
+    if args.video:
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    from cbmc.pour import pour
+
+    result, text = pour(
+        seed=args.seed,
+        condition=args.condition,
+        table=args.table,
+        video=args.video or None,
+        plot=args.plot or None,
+    )
+    print(text)
+    written = [p for p in (args.video, args.plot) if p]
+    if written:
+        print(f"wrote {', '.join(written)}")
+    return 0
+
+
 def _pour_path() -> object:
     import motionframes
 
@@ -250,6 +314,35 @@ def build_parser() -> argparse.ArgumentParser:
         help="motion frame whose phase names label the columns",
     )
     features.set_defaults(run=_demos_features)
+    train = commands.add_parser("train", help="fit a learner on a feature table (joblib)")
+    train.add_argument("--learner", default="rf", choices=["rf", "fixed"])
+    train.add_argument("--table", default="data/demos.csv", metavar="FILE.csv")
+    train.add_argument("--out", required=True, metavar="FILE.joblib")
+    train.set_defaults(run=_train)
+    evaluate = commands.add_parser(
+        "evaluate", help="paper 002's evaluation: Table II/III, Fig. 3 (resumable campaign)"
+    )
+    evaluate.add_argument("--learner", default="rf", choices=["rf"])
+    evaluate.add_argument("--conditions", default="learned,fixed,monitored")
+    evaluate.add_argument("--episodes", type=int, default=200, help="per condition")
+    evaluate.add_argument("--workers", type=int, default=1)
+    evaluate.add_argument("--executor", choices=["process", "ray"], default="process")
+    evaluate.add_argument("--out", required=True, metavar="DIR")
+    evaluate.add_argument("--table", default=None, help="feature table (default: data/demos.csv)")
+    evaluate.add_argument("--frame", default=None, help="motion frame (default: pour.yaml)")
+    evaluate.add_argument("--seed", type=int, default=1, help="seed of the unseen contexts")
+    evaluate.add_argument("--no-record", action="store_true", help="keep no HDF5 recordings")
+    evaluate.add_argument("--json", action="store_true", help="also print Table II as JSON")
+    evaluate.set_defaults(run=_evaluate)
+    pour = commands.add_parser(
+        "pour", help="the main job: learn from the shipped demonstrations, pour once, monitored"
+    )
+    pour.add_argument("--seed", type=int, default=0, help="seed of the unseen context")
+    pour.add_argument("--condition", choices=["learned", "fixed", "monitored"], default="monitored")
+    pour.add_argument("--table", default=None, help="feature table (default: data/demos.csv)")
+    pour.add_argument("--video", default="pour.mp4", help="MP4 path ('' for none)")
+    pour.add_argument("--plot", default="pour-timeline.png", help="timeline plot ('' for none)")
+    pour.set_defaults(run=_pour)
     solvers = commands.add_parser("solvers", help="list the QP backends available here")
     solvers.set_defaults(run=_solvers)
     return parser

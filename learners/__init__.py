@@ -1,7 +1,9 @@
 """Learners that turn demonstrations into motion-phase bounds (paper 002 random forest,
 paper 004 PHMM-GMR, paper 000 peephole LSTM; later SVM search and the Q-matrix).
 
-Here so far: the segmentation of recorded episodes into paper 002's three phases
-(``learners.segmentation``) and the feature table of their 14 parameters per phase
-(``learners.features``). The random forest arrives with issue 6.
+- ``learners.segmentation``, ``learners.features``: recorded episodes -> feature table;
+- ``learners.table``: the table as learners see it (environment x, goal variables g);
+- ``learners.base``: the interface (``BoundLearner``) and joblib persistence;
+- ``learners.random_forest``: paper 002's random forest; ``learners.interquartile``: the
+  ``fixed`` condition; ``learners.registry``: learners by name.
 """

@@ -121,6 +121,8 @@ def episode_row(
     row: dict[str, Any] = dict(context)
     row["valid"] = segmentation.valid
     row["flag"] = segmentation.reason
+    b = segmentation.bounds
+    row["task_time_s"] = b[3] - b[0] if b is not None else float("nan")  # lift start -> end
     for index, phase in enumerate(phase_names):
         params = (
             phase_parameters(traj, *segmentation.phase(index), pose_at=POSE_AT[index])

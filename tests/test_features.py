@@ -114,6 +114,7 @@ def test_row_has_every_column_and_nan_for_unsegmented_episodes():
     )
     row = episode_row(traj, good, ["a", "b", "c"], {"episode": "x", "fill": 0.5})
     assert row["valid"] and len([k for k in row if "/" in k]) == 42
+    assert row["task_time_s"] == pytest.approx(3.0)  # lift start 0 s -> end of recording 3 s
     assert row["b/max-rot-velocity"] == pytest.approx(0.5)
     bad = episode_row(traj, segment({}, 3.0), ["a", "b", "c"], {"episode": "y"})
     assert not bad["valid"] and math.isnan(bad["a/wait"]) and "never lifted" in bad["flag"]

@@ -35,8 +35,11 @@ import numpy as np
 from cbmc.errors import CbmcError
 
 CONDITIONS = ("learned", "fixed", "monitored")
-LEARNER_OF = {"learned": "rf", "fixed": "fixed", "monitored": "rf"}
+LEARNER_OF = {"learned": "learner", "fixed": "fixed", "monitored": "learner"}
+"""Which learner a condition uses: the campaign's learner (e.g. the random forest) or the
+interquartile ranges."""
 FILL_RANGE = (0.2, 1.0)
+SETTLE_S = 1.5  # run_episode's default: the arm holds still while what is in flight lands
 _STREAM = 0xE7A1  # keeps evaluation contexts apart from the demonstrations' random streams
 
 
@@ -101,38 +104,74 @@ def run_episode_spec(spec: EpisodeSpec) -> dict[str, Any]:
         return {"name": spec.name, "error": traceback.format_exc()}
 
 
-def _run(spec: EpisodeSpec) -> dict[str, Any]:
-    from cbmc.episode import episode_context, run_episode
+def context_of(config: Any) -> dict[str, float]:
+    """The environment variables a learner sees for a scene: volume [ml], cup start [m]."""
+    return {
+        "volume_ml": config.fill * config.cup.capacity_m3 * 1e6,
+        "cup_x_m": float(config.cup_xy[0]),
+        "cup_y_m": float(config.cup_xy[1]),
+    }
+
+
+def condition_episode(
+    condition: str,
+    learner: Any,
+    frame: Any,
+    config: Any,
+    target_ml: float = 54.75,
+    monitor_phase: str = "tilt-bottle-down",
+    solver: str = "daqp",
+    recorder: Any = None,
+    on_step: Callable[[Any], None] | None = None,
+) -> tuple[Any, dict[str, object], Any]:
+    """Algorithm 1 of paper 002 for one condition in the scene ``config``: predict, bind,
+    run. Returns (EpisodeResult, the bound values, the pouring monitor or None)."""
+    from cbmc.episode import run_episode
     from cbmc.evaluation.bounds import frame_bounds, monitored_frame
     from cbmc.monitors import PouringMonitor
+
+    bounds = frame_bounds(frame, learner.predict_bounds(context_of(config)))
+    bound = frame.bind(bounds)
+    monitor = None
+    if condition == "monitored":
+        bound = monitored_frame(bound, monitor_phase)
+        monitor = PouringMonitor(target_ml)
+    result = run_episode(
+        bound,
+        config,
+        solver=solver,
+        recorder=recorder,
+        on_step=on_step,
+        monitors=[monitor] if monitor else (),
+    )
+    return result, bounds, monitor
+
+
+def _run(spec: EpisodeSpec) -> dict[str, Any]:
+    from cbmc.episode import episode_context
     from cbmc.motion_frame import load_motion_frame
     from learners.segmentation import segment
     from robots.recording import EpisodeRecorder
     from robots.scene import SceneConfig
 
     config = SceneConfig(fill=spec.fill, cup_xy=spec.cup_xy, seed=spec.scene_seed)
-    context = {
-        "volume_ml": spec.fill * config.cup.capacity_m3 * 1e6,
-        "cup_x_m": spec.cup_xy[0],
-        "cup_y_m": spec.cup_xy[1],
-    }
-    frame = load_motion_frame(spec.frame_path)
-    intervals = _learner(spec.learner_path).predict_bounds(context)
-    bounds = frame_bounds(frame, intervals)
-    bound = frame.bind(bounds)
-    monitors: list[PouringMonitor] = []
-    if spec.condition == "monitored":
-        bound = monitored_frame(bound, spec.monitor_phase)
-        monitors.append(PouringMonitor(spec.target_ml))
     recorder = EpisodeRecorder(particle_rate_hz=spec.particle_rate_hz) if spec.record else None
-    result = run_episode(bound, config, solver=spec.solver, recorder=recorder, monitors=monitors)
-    end_time = result.task_time_s + 1.5
-    seg = segment(_event_rows(result.events), end_time)
+    result, bounds, monitor = condition_episode(
+        spec.condition,
+        _learner(spec.learner_path),
+        load_motion_frame(spec.frame_path),
+        config,
+        spec.target_ml,
+        spec.monitor_phase,
+        spec.solver,
+        recorder,
+    )
+    seg = segment(_event_rows(result.events), result.task_time_s + SETTLE_S)
     line = {
         "name": spec.name,
         "condition": spec.condition,
         "index": spec.index,
-        "context": context,
+        "context": context_of(config),
         "fill": spec.fill,
         "bounds": {k: list(v) if isinstance(v, tuple) else v for k, v in bounds.items()},
         **result.to_dict(),
@@ -140,9 +179,7 @@ def _run(spec: EpisodeSpec) -> dict[str, Any]:
         "pouring": seg.valid,
         "segmentation": {"valid": seg.valid, "reason": seg.reason, "bounds": seg.bounds},
         "monitor": (
-            {"fired_at_s": monitors[0].fired_at_s, "reason": monitors[0].reason}
-            if monitors
-            else None
+            {"fired_at_s": monitor.fired_at_s, "reason": monitor.reason} if monitor else None
         ),
     }
     out: dict[str, Any] = {"name": spec.name, "line": line}

@@ -1,0 +1,162 @@
+"""``cbmc pour``, the main job: learn from the shipped demonstrations, pour once.
+
+Loads the shipped feature table, fits paper 002's random forest (or loads it from the cache,
+keyed by the table's hash), draws a context no demonstration had (fill and cup start), runs
+one monitored episode in the MuJoCo plant, prints the outcome and writes a video and a plot
+of the phase timeline (tilt angle and poured volume over time).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+@dataclass
+class Timeline:
+    """Samples every ``every`` steps: time [s], tilt [deg], poured / out of the cup [ml]."""
+
+    every: int = 10
+    time_s: list[float] = field(default_factory=list)
+    tilt_deg: list[float] = field(default_factory=list)
+    poured_ml: list[float] = field(default_factory=list)
+    out_ml: list[float] = field(default_factory=list)
+    _steps: int = 0
+
+    def __call__(self, plant: Any) -> None:
+        self._steps += 1
+        if self._steps % self.every:
+            return
+        rotation, _ = plant.cup_pose()
+        counts = plant.counts()
+        self.time_s.append(plant.time_s)
+        self.tilt_deg.append(math.degrees(math.acos(max(-1.0, min(1.0, rotation[2, 2])))))
+        self.poured_ml.append(plant.ml(counts.poured))
+        self.out_ml.append(plant.ml(counts.total - counts.in_cup))
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "cbmc"
+
+
+def cached_learner(table: Path, learner: str = "rf") -> tuple[Any, Path, bool]:
+    """(fitted learner, its file, whether it came from the cache)."""
+    from cbmc.evaluation.evaluate import train
+    from learners.base import load_learner
+
+    digest = hashlib.sha256(table.read_bytes()).hexdigest()[:16]
+    path = cache_dir() / f"{learner}-{digest}.joblib"
+    if path.exists():
+        try:
+            return load_learner(path), path, True
+        except (ValueError, OSError):
+            path.unlink()  # a damaged cache file: fit again
+    return train(learner, table, path), path, False
+
+
+def plot_timeline(timeline: Timeline, phases: list[Any], target_ml: float, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, tilt = plt.subplots(figsize=(8, 3.6))
+    tilt.plot(timeline.time_s, timeline.tilt_deg, color="tab:blue", label="tilt (deg)")
+    tilt.set_xlabel("time (s)")
+    tilt.set_ylabel("tilt of the cup (deg)", color="tab:blue")
+    volume = tilt.twinx()
+    volume.plot(timeline.time_s, timeline.poured_ml, color="tab:green", label="poured (ml)")
+    volume.plot(
+        timeline.time_s, timeline.out_ml, color="tab:green", linestyle=":", label="out of cup (ml)"
+    )
+    volume.axhline(target_ml, color="tab:red", linestyle="--", linewidth=1, label="target")
+    volume.set_ylabel("volume (ml)", color="tab:green")
+    for record in phases:
+        tilt.axvline(record.start_s, color="grey", linewidth=0.8)
+        tilt.text(record.start_s, tilt.get_ylim()[1], f" {record.name}", fontsize=7, va="top")
+    volume.legend(loc="center right", fontsize="small")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def describe(result: Any, bounds: dict[str, object], monitor: Any, context: dict) -> str:
+    """The outcome in one readable block."""
+    from cbmc.cli import format_result
+
+    lines = [
+        f"context (unseen): {context['volume_ml']:.1f} ml in the cup "
+        f"(fill {result.config.fill:.0%}), cup start ({context['cup_x_m']:.3f}, "
+        f"{context['cup_y_m']:.3f}) m",
+        "predicted bounds (controlled rows [m], velocity limits [m/s, rad/s], wait [s]):",
+    ]
+    phases: dict[str, list[str]] = {}
+    for name, value in bounds.items():
+        phase, param = name.split("/", 1)
+        text = f"[{value[0]:+.3f}, {value[1]:+.3f}]" if isinstance(value, tuple) else f"{value:.3f}"
+        phases.setdefault(phase, []).append(f"{param} {text}")
+    for phase, items in phases.items():
+        lines.append(f"  {phase}:")
+        for start in range(0, len(items), 3):
+            lines.append("    " + "; ".join(items[start : start + 3]))
+    if monitor is not None:
+        fired = (
+            "did not fire"
+            if monitor.fired_at_s is None
+            else (f"fired at {monitor.fired_at_s:.2f} s ({monitor.reason})")
+        )
+        lines.append(f"pouring monitor: {fired}")
+    lines.append(format_result(result))
+    return "\n".join(lines)
+
+
+def pour(
+    seed: int = 0,
+    condition: str = "monitored",
+    table: str | Path | None = None,
+    video: str | Path | None = "pour.mp4",
+    plot: str | Path | None = "pour-timeline.png",
+    target_ml: float = 54.75,
+) -> tuple[Any, str]:
+    """Run the main job; returns (EpisodeResult, the printed block)."""
+    from cbmc.errors import CbmcError
+    from cbmc.evaluation.campaign import condition_episode, context_of, draw_context
+    from cbmc.evaluation.evaluate import default_frame, default_table
+    from cbmc.motion_frame import load_motion_frame
+    from robots.scene import SceneConfig
+
+    table = Path(table or default_table())
+    if not table.exists():
+        raise CbmcError(f"{table}: no feature table; give one with --table")
+    learner, _, _ = cached_learner(table, "fixed" if condition == "fixed" else "rf")
+    fill, cup_xy = draw_context(seed, 0)
+    config = SceneConfig(fill=fill, cup_xy=cup_xy, seed=seed)
+    frame = load_motion_frame(default_frame())
+    timeline = Timeline()
+    writer = None
+    if video:
+        from cbmc.video import VideoWriter
+
+        writer = VideoWriter(video)
+
+    def on_step(plant: Any) -> None:
+        timeline(plant)
+        if writer is not None:
+            writer.on_step(plant)
+
+    try:
+        result, bounds, monitor = condition_episode(
+            condition, learner, frame, config, target_ml, on_step=on_step
+        )
+    finally:
+        if writer is not None:
+            writer.close()
+    if plot:
+        plot_timeline(timeline, result.timeline, target_ml, Path(plot))
+    text = describe(result, bounds, monitor, context_of(config))
+    return result, text

@@ -1,0 +1,16 @@
+"""Learners by the names the command line uses."""
+
+from __future__ import annotations
+
+from learners.base import BoundLearner
+from learners.interquartile import InterquartileBounds
+from learners.random_forest import RandomForestBounds
+
+LEARNERS: dict[str, type] = {"rf": RandomForestBounds, "fixed": InterquartileBounds}
+
+
+def make_learner(name: str, **params: object) -> BoundLearner:
+    """A fresh, unfitted learner; ``ValueError`` names the known ones."""
+    if name not in LEARNERS:
+        raise ValueError(f"unknown learner {name!r}; known: {', '.join(LEARNERS)}")
+    return LEARNERS[name](**params)
