@@ -20,8 +20,9 @@ import numpy as np
 from cbmc.controller import ControllerStatus, Observation
 from cbmc.kinematics import Pose
 from cbmc.motion_frame import MotionFrame, PhaseRecord, PhaseSequencer, compile_motion_frame
+from learners.segmentation import Segmentation, event_rows, segment
 from robots.arm import load_arm
-from robots.events import Interval, pouring_pattern_seen
+from robots.events import Interval
 from robots.liquid import ParticleCounts
 from robots.plant import PouringPlant
 from robots.scene import SceneConfig, attach_cup, build_scene, random_cup_xy
@@ -41,6 +42,7 @@ class EpisodeResult:
     failed_cycles: int
     target_pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the target's top centre
     wall_time_s: float = 0.0
+    end_time_s: float = 0.0  # [s] the last step, settling included
 
     @property
     def poured_ml(self) -> float:
@@ -55,9 +57,19 @@ class EpisodeResult:
         return self.particles.in_cup * self.particle_ml
 
     @property
+    def segmentation(self) -> Segmentation:
+        """The episode segmented like a demonstration (``learners.segmentation``)."""
+        return segment(event_rows(self.events), self.end_time_s)
+
+    @property
+    def pouring(self) -> bool:
+        """Paper 002's pouring pattern lift < rotation < leaving was seen."""
+        return self.segmentation.valid
+
+    @property
     def success(self) -> bool:
-        """Paper 002: the lift < rotation < leaving pattern was seen and nothing spilled."""
-        return pouring_pattern_seen(self.events) and self.particles.spilled == 0
+        """Paper 002: a pouring was seen and nothing spilled."""
+        return self.pouring and self.particles.spilled == 0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -71,6 +83,7 @@ class EpisodeResult:
             "particles": self.particles.to_dict(),
             "task_time_s": round(self.task_time_s, 3),
             "finished": self.finished,
+            "pouring": self.pouring,
             "success": self.success,
             "events": {
                 name: [i.to_dict() for i in intervals] for name, intervals in self.events.items()
@@ -161,6 +174,7 @@ def run_episode(
         failed_cycles=failed,
         target_pos_m=tuple(float(v) for v in plant.target_pose()[1]),
         wall_time_s=time.perf_counter() - wall,
+        end_time_s=plant.time_s,
     )
 
 

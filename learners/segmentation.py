@@ -8,12 +8,17 @@ From the event intervals (lift, leaving) of one episode:
    was never set down).
 
 An episode that does not match the pattern is kept, with ``valid`` False and the reason.
+This module owns paper 002's pattern lift < rotation < leaving, read as: the cup was lifted,
+it was rotating at some moment after the lift began and before liquid first left, and
+liquid left while it was lifted. (A rotation that begins a few ms before the geometric lift
+detector fires and goes on while lifted counts: a controller tilts and lifts at once.)
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -39,6 +44,17 @@ def _rows(events: Mapping[str, np.ndarray], name: str) -> np.ndarray:
     return rows[np.argsort(rows[:, 0])] if len(rows) else rows
 
 
+def event_rows(intervals: Mapping[str, Sequence[Any]]) -> dict[str, np.ndarray]:
+    """Rows (n, 2) [start, end] (NaN end: open) from interval objects with ``start_s`` and
+    ``end_s`` (None while open), e.g. ``robots.events.Interval``."""
+    return {
+        name: np.array(
+            [[i.start_s, np.nan if i.end_s is None else i.end_s] for i in items], dtype=float
+        ).reshape(-1, 2)
+        for name, items in intervals.items()
+    }
+
+
 def segment(events: Mapping[str, np.ndarray], end_time_s: float) -> Segmentation:
     """Phases from event rows {name: (n, 2) [start, end] (NaN end: open)}; ``end_time_s``
     closes whatever is still open."""
@@ -58,7 +74,9 @@ def segment(events: Mapping[str, np.ndarray], end_time_s: float) -> Segmentation
     if first_leave > lift_end:
         return Segmentation(None, False, "liquid left the cup only after it was set down")
     bounds = (float(lift_start), float(first_leave), min(last_leave_end, lift_end), float(lift_end))
-    if not len(rotation) or not lift_start < rotation[0, 0] < first_leave:
+    rotation_ends = np.where(np.isfinite(rotation[:, 1]), rotation[:, 1], np.inf)
+    rotated = (rotation[:, 0] < first_leave) & (rotation_ends > lift_start)
+    if not rotated.any():
         return Segmentation(bounds, False, "no rotation between lift and leaving")
     if last_leave_end > lift_end:
         return Segmentation(bounds, False, "liquid left the cup after it was set down")

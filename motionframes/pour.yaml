@@ -9,6 +9,9 @@
 # points, not learned values. Phases 1 and 3 control [e1; e3] (eq. 15) and phase 2 [e2; e3]
 # (eq. 16); the other three relative-position rows are recorded parameters
 # ("controlled: false"). World axes: x "behind", y "left", z "above", as in Fig. 2.
+# Every controlled row closes a violated bound at 3/s ("gain: 3.0", l_A = 3 (g_l - e)) rather
+# than the paper's 1/s: with 1/s a phase needs ~5 s to converge under Algorithm 1's
+# delta-v = 5 mm/s, and a slow tilt in phase 1 never reads as a "rotation" event.
 # Reference of every key: docs/motion-frames.md.
 
 problem: pour(pancakemix, pancakemaker)
@@ -40,12 +43,15 @@ phases:
       - name: cup-bottom-behind-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: x}
         bounds: {learn: [-0.07, -0.04]}
+        gain: 3.0
       - name: cup-bottom-left-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: y}
         bounds: {learn: [-0.02, 0.02]}
+        gain: 3.0
       - name: cup-bottom-above-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: z}
         bounds: {learn: [0.16, 0.2]}
+        gain: 3.0
       - name: cup-top-behind-maker
         measure: {kind: relative-position, point: cup.top-center, relative-to: pancakemaker.top-center, axis: x}
         bounds: {learn: [-0.07, -0.04]}
@@ -61,12 +67,15 @@ phases:
       - name: cup-top-behind-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}
         bounds: {learn: [-0.005, 0.005]}
+        gain: 3.0
       - name: cup-top-left-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: y}
         bounds: {learn: [-0.005, 0.005]}
+        gain: 3.0
       - name: cup-top-above-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: z}
         bounds: {learn: [0.106, 0.108]}
+        gain: 3.0
     end:
       converged: {wait: {learn: 0.2}, delta-v: 0.005, delta-omega: 0.02}
       timeout: 15.0
@@ -93,21 +102,27 @@ phases:
       - name: cup-top-behind-maker
         measure: {kind: relative-position, point: cup.top-center, relative-to: pancakemaker.top-center, axis: x}
         bounds: {learn: [-0.03, 0.03]}
+        gain: 3.0
       - name: cup-top-left-maker
         measure: {kind: relative-position, point: cup.top-center, relative-to: pancakemaker.top-center, axis: y}
         bounds: {learn: [-0.02, 0.02]}
+        gain: 3.0
       - name: cup-top-above-maker
         measure: {kind: relative-position, point: cup.top-center, relative-to: pancakemaker.top-center, axis: z}
         bounds: {learn: [0.1, 0.15]}
+        gain: 3.0
       - name: cup-top-behind-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}
         bounds: {learn: [0.095, 0.108]}
+        gain: 3.0
       - name: cup-top-left-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: y}
         bounds: {learn: [-0.005, 0.005]}
+        gain: 3.0
       - name: cup-top-above-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: z}
         bounds: {learn: [-0.045, 0.0]}
+        gain: 3.0
     end:
       converged: {wait: {learn: 1.0}, delta-v: 0.005, delta-omega: 0.02}
       timeout: 15.0
@@ -122,12 +137,15 @@ phases:
       - name: cup-bottom-behind-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: x}
         bounds: {learn: [-0.07, -0.04]}
+        gain: 3.0
       - name: cup-bottom-left-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: y}
         bounds: {learn: [-0.02, 0.02]}
+        gain: 3.0
       - name: cup-bottom-above-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: z}
         bounds: {learn: [0.16, 0.2]}
+        gain: 3.0
       - name: cup-top-behind-maker
         measure: {kind: relative-position, point: cup.top-center, relative-to: pancakemaker.top-center, axis: x}
         bounds: {learn: [-0.07, -0.04]}
@@ -143,12 +161,15 @@ phases:
       - name: cup-top-behind-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}
         bounds: {learn: [-0.005, 0.005]}
+        gain: 3.0
       - name: cup-top-left-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: y}
         bounds: {learn: [-0.005, 0.005]}
+        gain: 3.0
       - name: cup-top-above-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: z}
         bounds: {learn: [0.106, 0.108]}
+        gain: 3.0
     end:
       converged: {wait: {learn: 0.3}, delta-v: 0.005, delta-omega: 0.02}
       timeout: 15.0

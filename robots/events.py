@@ -3,8 +3,8 @@
 Each detector turns a per-step boolean condition into event intervals: "lift" (the cup is
 not supported by any surface), "rotation" (the cup turns faster than a threshold),
 "leaving" (particles leave the cup) and "particle-landed" (particles come to rest outside
-the cup). A pouring action is recognised by the pattern
-``lift.start < rotation.start < leaving.start``.
+the cup). Whether they form paper 002's pouring pattern (lift < rotation < leaving) is
+decided by ``learners.segmentation``, the one owner of that rule.
 
 Time is discretised in control steps of ``dt`` seconds; a step at time ``t`` stands for the
 sample interval ``[t, t + dt)``, so a run of ``k`` steps lasts ``k * dt`` seconds. Debounce
@@ -437,17 +437,3 @@ def detect_offline_arrays(
         for s, w, i, r in zip(supported, speed, inside, rested, strict=True)
     ]
     return detect_offline(steps, dt, t0_s, **detector_options)
-
-
-def pouring_pattern_seen(intervals: dict[str, list[Interval]]) -> bool:
-    """Paper 002's pouring pattern: lift.start < rotation.start < leaving.start (first ones).
-
-    Uses each event's earliest interval; False when any of the three has none.
-    """
-    firsts: list[float] = []
-    for name in (LIFT, ROTATION, LEAVING):
-        found = intervals.get(name) or []
-        if not found:
-            return False
-        firsts.append(min(interval.start_s for interval in found))
-    return firsts[0] < firsts[1] < firsts[2]

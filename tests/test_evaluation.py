@@ -203,3 +203,24 @@ def test_a_killed_campaign_resumes_without_loss_or_duplicates(tmp_path: Path):
     from robots.recording import EpisodeStore
 
     assert sorted(EpisodeStore(out / "recordings.h5").episodes()) == sorted(names)
+
+
+@pytest.mark.slow
+def test_the_ray_executor_runs_the_same_campaign(tmp_path: Path):
+    pytest.importorskip("ray")
+    out = tmp_path / "ray"
+    args = ("--conditions", "fixed", "--episodes", "1", "--no-record")
+    local = subprocess.run(
+        cbmc("evaluate", *args, "--out", str(tmp_path / "local")), capture_output=True, text=True
+    )
+    on_ray = subprocess.run(
+        cbmc("evaluate", *args, "--out", str(out), "--executor", "ray", "--workers", "1"),
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert local.returncode == 0 and on_ray.returncode == 0, on_ray.stderr
+    a = _read_ledger(tmp_path / "local" / "episodes.jsonl")["fixed_0000"]
+    b = _read_ledger(out / "episodes.jsonl")["fixed_0000"]
+    for key in ("poured_ml", "spilled_ml", "task_time_s", "timeline", "bounds"):
+        assert a[key] == b[key]  # the same episode, bit for bit, wherever it ran

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from learners.segmentation import event_rows, segment
 from robots.events import (
     EventDetectors,
     Interval,
@@ -18,7 +19,6 @@ from robots.events import (
     StepSignals,
     detect_offline,
     detect_offline_arrays,
-    pouring_pattern_seen,
 )
 
 DT = 0.01
@@ -413,41 +413,7 @@ def test_detect_offline_empty_and_bad_arrays():
         detect_offline([signals()], DT, lift_hold=0.1)
 
 
-# --- pouring pattern ------------------------------------------------------------------------
-
-
-def _intervals(lift: float | None, rotation: float | None, leaving: float | None):
-    result = {}
-    for name, start in (("lift", lift), ("rotation", rotation), ("leaving", leaving)):
-        result[name] = [] if start is None else [Interval(name, start, start + 1.0)]
-    return result
-
-
-def test_pouring_pattern_ordered():
-    assert pouring_pattern_seen(_intervals(0.5, 1.0, 1.5))
-
-
-@pytest.mark.parametrize(
-    "starts",
-    [
-        (1.0, 0.5, 1.5),  # rotation before lift
-        (0.5, 1.5, 1.0),  # leaving before rotation
-        (0.5, 0.5, 1.5),  # equal lift and rotation starts
-        (0.5, 1.0, 1.0),  # equal rotation and leaving starts
-        (None, 1.0, 1.5),  # no lift
-        (0.5, None, 1.5),  # no rotation
-        (0.5, 1.0, None),  # no leaving
-    ],
-)
-def test_pouring_pattern_rejected(starts):
-    assert not pouring_pattern_seen(_intervals(*starts))
-
-
-def test_pouring_pattern_uses_first_intervals_and_missing_key():
-    intervals = _intervals(0.5, 1.0, 1.5)
-    intervals["rotation"].append(Interval("rotation", 0.1, 0.2))  # an earlier rotation
-    assert not pouring_pattern_seen(intervals)
-    assert not pouring_pattern_seen({"lift": intervals["lift"], "rotation": []})
+# --- pouring pattern (the rule lives in learners.segmentation) -------------------------------
 
 
 def test_pouring_pattern_from_detected_episode():
@@ -465,7 +431,7 @@ def test_pouring_pattern_from_detected_episode():
         Interval("rotation", 160 * dt, 200 * dt),
     ]
     assert intervals["leaving"] == [Interval("leaving", 101 * dt, 151 * dt)]
-    assert pouring_pattern_seen(intervals)
+    assert segment(event_rows(intervals), 3.0).valid
     # Without the first tilt, particles leave before the cup rotates: no pouring pattern.
     late = [
         StepSignals(s.cup_supported, 0.0 if k < 150 else s.cup_angular_speed, s.in_cup, s.landed)
@@ -473,4 +439,4 @@ def test_pouring_pattern_from_detected_episode():
     ]
     late_intervals = detect_offline(late, dt)
     assert late_intervals["rotation"] == [Interval("rotation", 160 * dt, 200 * dt)]
-    assert not pouring_pattern_seen(late_intervals)
+    assert not segment(event_rows(late_intervals), 3.0).valid

@@ -29,6 +29,15 @@ def test_segmentation_follows_lift_and_leaving():
     assert seg.valid and seg.bounds == (1.0, 3.0, 4.5, 9.0)
 
 
+def test_a_rotation_that_began_just_before_the_lift_counts():
+    """A controller tilts and lifts at once: the rotation starts a few ms before the
+    geometric lift detector fires and goes on while the cup is lifted."""
+    events = {"lift": rows((1.03, 8.0)), "rotation": rows((1.0, 2.0)), "leaving": rows((3.0, 4.0))}
+    assert segment(events, 9.0).valid
+    open_rotation = {**events, "rotation": rows((1.0, NAN))}
+    assert segment(open_rotation, 9.0).valid
+
+
 @pytest.mark.parametrize(
     "events, reason",
     [
@@ -40,7 +49,11 @@ def test_segmentation_follows_lift_and_leaving():
             "after it was set down",
         ),
         (
-            {"lift": rows((1.0, 8.0)), "rotation": rows((0.5, 3.0)), "leaving": rows((3.0, 4.0))},
+            {"lift": rows((1.0, 8.0)), "rotation": rows((0.5, 0.9)), "leaving": rows((3.0, 4.0))},
+            "no rotation between lift and leaving",
+        ),
+        (
+            {"lift": rows((1.0, 8.0)), "rotation": rows((3.5, 4.0)), "leaving": rows((3.0, 4.0))},
             "no rotation between lift and leaving",
         ),
     ],

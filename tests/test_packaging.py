@@ -21,7 +21,10 @@ RUNNER_LAYER = {
     "episode.py",
     "teleop.py",
     "video.py",
+    "monitors.py",
+    "pour.py",
 }
+RUNNER_PACKAGES = {"evaluation"}  # cbmc/evaluation/: campaigns bring all three together
 
 
 def imported_packages(path: Path) -> set[str]:
@@ -48,7 +51,7 @@ def test_leaf_packages_never_import_cbmc(leaf):
 
 def test_controller_core_imports_neither_robots_nor_learners():
     for path in (ROOT / "cbmc").rglob("*.py"):
-        if path.name in RUNNER_LAYER:
+        if path.name in RUNNER_LAYER or RUNNER_PACKAGES & set(path.parts):
             continue
         assert not imported_packages(path) & {"robots", "learners"}, path
 

@@ -135,12 +135,13 @@ def test_particles_are_conserved_in_every_step(recorded):
 def test_arm_tracks_the_commanded_velocity(recorded):
     """The servos follow the commanded joint velocities: small RMS error; the larger errors
     are the transients right after a phase starts, where the command steps (the controller
-    has no acceleration limit)."""
+    has no acceleration limit; with pour.yaml's gain of 3/s the first command of a phase is
+    up to ~0.9 rad/s on a joint at rest)."""
     result, log = recorded
     error = np.abs(np.array(log["tracking"])).max(axis=1)
     times = np.array(log["times"])
     assert np.sqrt(np.mean(error**2)) < 0.05  # [rad/s]
-    assert error.max() < 0.6
+    assert error.max() < 1.0
     after_switch = np.zeros(len(times), dtype=bool)
     for record in result.timeline:
         after_switch |= (times >= record.start_s) & (times < record.start_s + 0.05)

@@ -39,7 +39,6 @@ LEARNER_OF = {"learned": "learner", "fixed": "fixed", "monitored": "learner"}
 """Which learner a condition uses: the campaign's learner (e.g. the random forest) or the
 interquartile ranges."""
 FILL_RANGE = (0.2, 1.0)
-SETTLE_S = 1.5  # run_episode's default: the arm holds still while what is in flight lands
 _STREAM = 0xE7A1  # keeps evaluation contexts apart from the demonstrations' random streams
 
 
@@ -84,15 +83,6 @@ def _learner(path: str) -> Any:
     if path not in _LEARNERS:
         _LEARNERS[path] = load_learner(path)
     return _LEARNERS[path]
-
-
-def _event_rows(intervals: dict[str, list[Any]]) -> dict[str, np.ndarray]:
-    return {
-        name: np.array(
-            [[i.start_s, np.nan if i.end_s is None else i.end_s] for i in items], dtype=float
-        ).reshape(-1, 2)
-        for name, items in intervals.items()
-    }
 
 
 def run_episode_spec(spec: EpisodeSpec) -> dict[str, Any]:
@@ -150,7 +140,6 @@ def condition_episode(
 def _run(spec: EpisodeSpec) -> dict[str, Any]:
     from cbmc.episode import episode_context
     from cbmc.motion_frame import load_motion_frame
-    from learners.segmentation import segment
     from robots.recording import EpisodeRecorder
     from robots.scene import SceneConfig
 
@@ -166,7 +155,7 @@ def _run(spec: EpisodeSpec) -> dict[str, Any]:
         spec.solver,
         recorder,
     )
-    seg = segment(_event_rows(result.events), result.task_time_s + SETTLE_S)
+    seg = result.segmentation
     line = {
         "name": spec.name,
         "condition": spec.condition,
@@ -176,7 +165,6 @@ def _run(spec: EpisodeSpec) -> dict[str, Any]:
         "bounds": {k: list(v) if isinstance(v, tuple) else v for k, v in bounds.items()},
         **result.to_dict(),
         "target_ml": spec.target_ml,
-        "pouring": seg.valid,
         "segmentation": {"valid": seg.valid, "reason": seg.reason, "bounds": seg.bounds},
         "monitor": (
             {"fired_at_s": monitor.fired_at_s, "reason": monitor.reason} if monitor else None
@@ -244,7 +232,9 @@ class Campaign:
         target_ml: float = 54.75,
         solver: str = "daqp",
         record: bool = True,
+        fill: float | None = None,
     ) -> None:
+        """``fill``: the same fill for every episode instead of a drawn one (benchmarks)."""
         self.out = Path(out)
         self.conditions = tuple(conditions)
         unknown = [c for c in self.conditions if c not in CONDITIONS]
@@ -256,13 +246,14 @@ class Campaign:
         self.record = record
         self.specs = []
         for index in range(episodes):
-            fill, cup_xy = draw_context(seed, index)
+            drawn, cup_xy = draw_context(seed, index)
+            episode_fill = drawn if fill is None else fill
             for condition in self.conditions:
                 self.specs.append(
                     EpisodeSpec(
                         condition=condition,
                         index=index,
-                        fill=fill,
+                        fill=episode_fill,
                         cup_xy=cup_xy,
                         scene_seed=seed * 100_000 + index,
                         frame_path=str(frame_path),
@@ -348,7 +339,12 @@ def _execute_ray(specs: list[EpisodeSpec], workers: int) -> Iterator[dict[str, A
     started = not ray.is_initialized()
     if started:
         address = os.environ.get("RAY_ADDRESS")
-        ray.init(address=address, num_cpus=None if address else workers, log_to_driver=False)
+        ray.init(
+            address=address,
+            num_cpus=None if address else workers,
+            log_to_driver=False,
+            include_dashboard=False,
+        )
     remote = ray.remote(num_cpus=1)(run_episode_spec)
     try:
         pending = [remote.remote(spec) for spec in specs]

@@ -1,0 +1,61 @@
+"""Benchmark of evaluation campaigns: episodes per minute with 1 and with 2 workers.
+
+Runs the ``learned`` condition (random forest fitted on the shipped table, recording on, as
+``cbmc evaluate`` does) at a fixed fill of 150 particles, first with ``--workers 1`` then
+with ``--workers 2``, in one run, each in a fresh temporary folder. Prints one JSON object
+with episodes/min per worker count and the projected wall time of 200 episodes (target:
+within 15 minutes on 2 cores).
+
+    python benchmarks/campaign.py --json [--episodes 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from cbmc.evaluation.campaign import Campaign
+from cbmc.evaluation.evaluate import default_frame, default_table, train
+from robots.scene import SceneConfig, full_cup_particles
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=4, help="episodes per worker count")
+    parser.add_argument("--particles", type=int, default=150)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    fill = args.particles / full_cup_particles(SceneConfig().cup, SceneConfig().liquid)
+    results: dict[str, object] = {"particles": args.particles, "fill": round(fill, 4)}
+    with tempfile.TemporaryDirectory() as tmp:
+        model = Path(tmp) / "rf.joblib"
+        train("rf", default_table(), model)
+        for workers in (1, 2):
+            out = Path(tmp) / f"w{workers}"
+            campaign = Campaign(
+                out,
+                default_frame(),
+                {"learner": model},
+                ["learned"],
+                episodes=args.episodes * workers,
+                fill=fill,
+            )
+            start = time.perf_counter()
+            lines = campaign.run(workers=workers)
+            wall = time.perf_counter() - start
+            rate = len(lines) / wall * 60.0
+            results[f"workers_{workers}"] = {
+                "episodes": len(lines),
+                "wall_s": round(wall, 1),
+                "episodes_per_min": round(rate, 2),
+                "mean_task_time_s": round(sum(x["task_time_s"] for x in lines) / len(lines), 2),
+                "projected_200_episodes_min": round(200 / rate, 1),
+            }
+    print(json.dumps(results, indent=None if args.json else 2))
+
+
+if __name__ == "__main__":
+    main()
