@@ -124,7 +124,7 @@ def run_episode(
     settle_s: float = 1.5,
     on_step: Callable[[PouringPlant], None] | None = None,
     recorder: Callable[[PouringPlant, np.ndarray], None] | None = None,
-    monitors: Sequence[Callable[[PouringPlant], frozenset[str]]] = (),
+    monitors: Sequence[Callable[[PouringPlant, PhaseSequencer], frozenset[str]]] = (),
 ) -> EpisodeResult:
     """Run ``frame`` (bound) in the scene of ``config``. ``on_step(plant)`` is called after
     every plant step (video frames, progress); ``recorder(plant, command)`` too. The events
@@ -150,7 +150,7 @@ def run_episode(
         failed += status is not ControllerStatus.OK
         plant.step(c_dot)
         if monitors:
-            monitored = frozenset().union(*(monitor(plant) for monitor in monitors))
+            monitored = frozenset().union(*(monitor(plant, sequencer) for monitor in monitors))
         if recorder is not None:
             recorder(plant, c_dot)
         if on_step is not None:

@@ -1,9 +1,11 @@
 """Monitors: observed conditions that end a phase (the "monitoring" paper 002 Sec. VI names
 as missing; the idea of Giskard's motion-statechart monitors).
 
-A monitor is called after every plant step and returns the names of the events it fires in
-this cycle; the episode runner hands them to the sequencer with the plant's own events, so a
-motion frame's ``end: {event: NAME}`` can wait for them.
+A monitor is called after every plant step with the plant and the phase sequencer and
+returns the names of the events it fires in this cycle; the episode runner hands them to the
+sequencer with the plant's own events, so a motion frame's ``end: {event: NAME}`` can wait
+for them. A monitor may also correct the current phase through its controller's
+``set_task_bounds`` (a streamed bound). Runner layer: it reads the MuJoCo plant.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Protocol
 
 import numpy as np
 
+from cbmc.motion_frame import PhaseSequencer
 from robots.liquid import ParticleState
 from robots.plant import PouringPlant
 
@@ -21,7 +24,7 @@ STOP_POURING = "stop-pouring"
 
 
 class Monitor(Protocol):
-    def __call__(self, plant: PouringPlant) -> frozenset[str]: ...
+    def __call__(self, plant: PouringPlant, sequencer: PhaseSequencer) -> frozenset[str]: ...
 
 
 @dataclass
@@ -34,16 +37,29 @@ class PouringMonitor:
       under the target measures; here it is counted from the particles.
     - **spill**: a particle is classified spilled, or one in flight has fallen below the
       target's rim outside it (it can no longer land on the target).
+
+    And it corrects an under-tilt: while the monitored ``phase`` runs and nothing has left
+    the cup for ``dry_s``, once the cup has come to rest at its learned tilt, it lowers the
+    bounds of the ``tilt_row`` constraint (e3_z = C_T - C_B along z, [m]) by ``deepen_m_s``,
+    so the cup tilts on slowly until liquid flows (0.01 m/s of e3_z is ~5 deg/s near 80 deg).
     """
 
     target_ml: float
     lead_s: float = 0.15
     window_s: float = 0.1
+    phase: str = "tilt-bottle-down"
+    tilt_row: str = "cup-top-above-bottom"
+    deepen_m_s: float = 0.01
+    dry_s: float = 0.3
+    still_rad_s: float = 0.05
     fired_at_s: float | None = None
     reason: str = ""
+    deepened_m: float = 0.0  # how far the tilt row's bounds were lowered
     _history: deque[tuple[float, int]] = field(default_factory=deque)
+    _last_flow_s: float = 0.0
+    _deepening: bool = False
 
-    def __call__(self, plant: PouringPlant) -> frozenset[str]:
+    def __call__(self, plant: PouringPlant, sequencer: PhaseSequencer) -> frozenset[str]:
         if self.fired_at_s is not None:
             return frozenset()
         counts = plant.counts()
@@ -58,7 +74,32 @@ class PouringMonitor:
             return self._fire(now, "volume")
         if counts.spilled or self._falling_past_target(plant):
             return self._fire(now, "spill")
+        self._correct_tilt(plant, sequencer, now, rate)
         return frozenset()
+
+    def _correct_tilt(
+        self, plant: PouringPlant, sequencer: PhaseSequencer, now: float, rate: float
+    ) -> None:
+        current = sequencer.current
+        if current is None or current.name != self.phase:
+            self._last_flow_s = now
+            return
+        if rate > 0:
+            self._last_flow_s, self._deepening = now, False
+            return
+        dry = now - self._last_flow_s >= self.dry_s
+        if not dry or not (self._deepening or plant.tilt_rate() < self.still_rad_s):
+            return
+        self._deepening = True
+        controller = current.controller
+        for constraint in controller.constraints:
+            if constraint.name == self.tilt_row:
+                step = self.deepen_m_s * plant.dt
+                lower = max(float(constraint.lower_array[0]) - step, -1.0)
+                upper = max(float(constraint.upper_array[0]) - step, lower)
+                controller.set_task_bounds(self.tilt_row, lower, upper)
+                self.deepened_m += step
+                return
 
     def _fire(self, now: float, reason: str) -> frozenset[str]:
         self.fired_at_s, self.reason = now, reason

@@ -50,7 +50,9 @@ def test_monitored_frame_ends_the_pouring_phase_on_the_monitor():
     frame = load_motion_frame(POUR).bind({}, use_defaults=True)
     monitored = monitored_frame(frame, "tilt-bottle-down")
     assert [p.end.event for p in monitored.phases] == [None, STOP_POURING, None]
-    assert monitored.phases[1].end.converged == frame.phases[1].end.converged
+    assert monitored.phases[1].end.converged is None  # the monitor decides
+    assert monitored.phases[1].end.timeout == frame.phases[1].end.timeout
+    assert monitored.phases[0] == frame.phases[0] and monitored.phases[2] == frame.phases[2]
     with pytest.raises(CbmcError, match="no phase 'pour'"):
         monitored_frame(frame, "pour")
 
@@ -80,6 +82,14 @@ class StandInPlant:
         return self.positions
 
 
+@dataclass
+class NoPhase:
+    current: None = None
+
+
+NO_PHASE = NoPhase()
+
+
 @pytest.mark.parametrize("lead_s, out_when_fired", [(0.0, 10), (0.05, 5)])
 def test_pouring_monitor_fires_on_volume_with_the_flow_lead(lead_s, out_when_fired):
     """One particle (2.5 ml) leaves every 10 ms, i.e. 100 /s; target 25 ml = 10 particles.
@@ -89,21 +99,21 @@ def test_pouring_monitor_fires_on_volume_with_the_flow_lead(lead_s, out_when_fir
         plant.time_s = step * 0.001
         plant.state[: step // 10] = ParticleState.IN_FLIGHT
         plant.positions[:] = (0.0, 0.0, 0.5)  # above the target
-        if monitor(plant):
+        if monitor(plant, NO_PHASE):
             break
     assert monitor.reason == "volume" and plant.counts().in_flight == out_when_fired
     assert monitor.fired_at_s == pytest.approx(out_when_fired * 0.01)
-    assert monitor(plant) == frozenset()  # fires once
+    assert monitor(plant, NO_PHASE) == frozenset()  # fires once
 
 
 def test_pouring_monitor_fires_on_a_particle_falling_past_the_target():
     plant, monitor = StandInPlant(), PouringMonitor(target_ml=1000.0)
     plant.state[0] = ParticleState.IN_FLIGHT
     plant.positions[0] = (0.05, 0.0, 0.01)  # below the rim but over the target: fine
-    assert monitor(plant) == frozenset()
+    assert monitor(plant, NO_PHASE) == frozenset()
     plant.time_s = 0.001
     plant.positions[0] = (0.2, 0.0, 0.01)  # below the rim, outside: it will spill
-    assert monitor(plant) == {STOP_POURING} and monitor.reason == "spill"
+    assert monitor(plant, NO_PHASE) == {STOP_POURING} and monitor.reason == "spill"
 
 
 def test_table2_row_on_known_values():

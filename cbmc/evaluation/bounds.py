@@ -47,11 +47,13 @@ def frame_bounds(
 
 
 def monitored_frame(frame: MotionFrame, phase: str, event: str = STOP_POURING) -> MotionFrame:
-    """``frame`` with ``phase`` also ending on ``event`` (e.g. the pouring monitor's)."""
+    """``frame`` with ``phase`` ending on ``event`` (the pouring monitor's) or its timeout,
+    no longer on convergence: the monitor decides when enough has been poured."""
     names = [p.name for p in frame.phases]
     if phase not in names:
         raise CbmcError(f"no phase {phase!r} to monitor; phases: {', '.join(names)}")
     phases = tuple(
-        replace(p, end=replace(p.end, event=event)) if p.name == phase else p for p in frame.phases
+        replace(p, end=replace(p.end, event=event, converged=None)) if p.name == phase else p
+        for p in frame.phases
     )
     return replace(frame, phases=phases)
