@@ -234,3 +234,30 @@ def test_the_ray_executor_runs_the_same_campaign(tmp_path: Path):
     b = _read_ledger(out / "episodes.jsonl")["fixed_0000"]
     for key in ("poured_ml", "spilled_ml", "task_time_s", "timeline", "bounds"):
         assert a[key] == b[key]  # the same episode, bit for bit, wherever it ran
+
+
+@pytest.mark.slow
+def test_the_monitor_tilts_a_too_shallow_pour_on_until_the_target_is_out():
+    """Phase 2 bound to ~60 deg of tilt, where this liquid does not flow: without the monitor
+    nothing is poured; with it the tilt deepens until liquid flows and the phase ends when
+    the target volume is out of the cup."""
+    from cbmc.episode import run_episode
+    from robots.scene import SceneConfig
+
+    shallow = {"tilt-bottle-down/cup-top-above-bottom": (0.052, 0.056)}
+    frame = load_motion_frame(POUR).bind(shallow, use_defaults=True)
+    config = SceneConfig(fill=0.3, cup_xy=(0.45, -0.15), seed=3)
+    plain = run_episode(frame, config, solver="daqp", max_time_s=20.0)
+    assert plain.particles.total - plain.particles.in_cup == 0
+    monitor = PouringMonitor(target_ml=30.0)
+    monitored = run_episode(
+        monitored_frame(frame, "tilt-bottle-down"),
+        config,
+        solver="daqp",
+        max_time_s=30.0,
+        monitors=[monitor],
+    )
+    assert monitor.deepened_m > 0.02 and monitor.fired_at_s is not None
+    assert monitored.timeline[1].ended_by.value == "event"
+    # it fired on the flow it saw (out + flow x lead >= target) and liquid landed on the maker
+    assert monitor.reason == "volume" and monitored.poured_ml > 0.3 * 30.0
