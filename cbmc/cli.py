@@ -98,7 +98,8 @@ def format_result(result: object) -> str:
         f"({r.config.cup_xy[0]:.3f}, {r.config.cup_xy[1]:.3f}) m",
         f"poured {r.poured_ml:.1f} ml, spilled {r.spilled_ml:.1f} ml, left in cup "
         f"{r.in_cup_ml:.1f} ml ({r.particles.total} particles of {r.particle_ml:.2f} ml)",
-        f"task time {r.task_time_s:.2f} s, success {r.success}",
+        f"task time {r.task_time_s:.2f} s, success {r.success}"
+        + ("" if r.pouring else f" (no pouring pattern: {r.segmentation.reason})"),
     ]
     for record in r.timeline:
         end = f"{record.end_s:.2f}" if record.end_s is not None else "-"

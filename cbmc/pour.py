@@ -76,41 +76,54 @@ def plot_timeline(timeline: Timeline, phases: list[Any], target_ml: float, path:
     )
     volume.axhline(target_ml, color="tab:red", linestyle="--", linewidth=1, label="target")
     volume.set_ylabel("volume (ml)", color="tab:green")
-    for record in phases:
+    for number, record in enumerate(phases, start=1):
         tilt.axvline(record.start_s, color="grey", linewidth=0.8)
-        tilt.text(record.start_s, tilt.get_ylim()[1], f" {record.name}", fontsize=7, va="top")
+        tilt.text(record.start_s, tilt.get_ylim()[1], f" {number}", fontsize=8, va="top")
+    tilt.set_title(
+        "phases: " + ", ".join(f"{n} {r.name}" for n, r in enumerate(phases, start=1)),
+        fontsize=8,
+    )
     volume.legend(loc="center right", fontsize="small")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def describe(result: Any, bounds: dict[str, object], monitor: Any, context: dict) -> str:
-    """The outcome in one readable block."""
+def describe(
+    result: Any, frame: Any, bounds: dict[str, object], monitor: Any, context: dict
+) -> str:
+    """The outcome in one readable block: the context, the predicted bounds of the rows each
+    phase controls, its velocity limits and wait, the monitor, the outcome."""
     from cbmc.cli import format_result
 
     lines = [
         f"context (unseen): {context['volume_ml']:.1f} ml in the cup "
         f"(fill {result.config.fill:.0%}), cup start ({context['cup_x_m']:.3f}, "
         f"{context['cup_y_m']:.3f}) m",
-        "predicted bounds (controlled rows [m], velocity limits [m/s, rad/s], wait [s]):",
+        "predicted bounds:",
     ]
-    phases: dict[str, list[str]] = {}
-    for name, value in bounds.items():
-        phase, param = name.split("/", 1)
-        text = f"[{value[0]:+.3f}, {value[1]:+.3f}]" if isinstance(value, tuple) else f"{value:.3f}"
-        phases.setdefault(phase, []).append(f"{param} {text}")
-    for phase, items in phases.items():
-        lines.append(f"  {phase}:")
-        for start in range(0, len(items), 3):
-            lines.append("    " + "; ".join(items[start : start + 3]))
-    if monitor is not None:
-        fired = (
-            "did not fire"
-            if monitor.fired_at_s is None
-            else (f"fired at {monitor.fired_at_s:.2f} s ({monitor.reason})")
+    for phase in frame.phases:
+
+        def value(key: str, phase_name: str = phase.name) -> Any:
+            return bounds.get(f"{phase_name}/{key}")
+
+        lines.append(
+            f"  {phase.name}: v [{value('min-trans-velocity'):+.3f}, "
+            f"{value('max-trans-velocity'):+.3f}] m/s, omega [{value('min-rot-velocity'):+.2f}, "
+            f"{value('max-rot-velocity'):+.2f}] rad/s, wait {value('wait'):.2f} s"
         )
-        lines.append(f"pouring monitor: {fired}")
+        for c in phase.constraints:
+            pair = value(c.name)
+            if c.controlled and isinstance(pair, tuple):
+                lines.append(f"    {c.name:<24} [{pair[0]:+.4f}, {pair[1]:+.4f}] m")
+    if monitor is not None:
+        if monitor.fired_at_s is None:
+            lines.append("pouring monitor: did not fire")
+        else:
+            lines.append(
+                f"pouring monitor: fired at {monitor.fired_at_s:.2f} s ({monitor.reason}); "
+                f"tilt deepened by {1000 * monitor.deepened_m:.1f} mm of e3_z"
+            )
     lines.append(format_result(result))
     return "\n".join(lines)
 
@@ -158,5 +171,5 @@ def pour(
             writer.close()
     if plot:
         plot_timeline(timeline, result.timeline, target_ml, Path(plot))
-    text = describe(result, bounds, monitor, context_of(config))
+    text = describe(result, frame, bounds, monitor, context_of(config))
     return result, text

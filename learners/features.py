@@ -1,7 +1,8 @@
 """The feature table of paper 002 (Table I; Sec. IV-D) from recorded episodes.
 
 Per phase, the 14 constraint parameters: the relative positions of the three control points
-at the end of the phase (in the pouring phase: at its deepest tilt, see ``POSE_AT``),
+at a phase's characteristic instant (the end of phase 1, the deepest tilt of the pouring
+phase, the cup upright again in phase 3: see ``POSE_AT``),
 e1 = C_B - M_T, e2 = C_T - M_T, e3 = C_T - C_B (9 numbers, world x/y/z); the minimum and
 maximum over the phase of the cup's linear and angular velocity components (4); and the
 waiting time, the longest time the cup stayed still in the phase (every linear component
@@ -56,10 +57,14 @@ def quat_to_axis(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
 
 
-POSE_AT = ("end", "deepest-tilt", "end")
-"""Where each segmented phase's relative positions are read: at the end of phases 1 and 3;
-in the pouring phase at its deepest tilt, the pose the person held while liquid flowed (the
-end of "leaving" falls in the tilt back, a pose no controller should aim for)."""
+POSE_AT = ("end", "deepest-tilt", "upright")
+"""Where each segmented phase's relative positions are read. Phase 1: at its end (liquid
+starts to leave). The pouring phase: at its deepest tilt, the pose the person held while
+liquid flowed (the end of "leaving" falls in the tilt back, a pose no controller should aim
+for). Phase 3: where the cup is first upright again (within ``UPRIGHT_DEG``), i.e. the end of
+the tilt back above the target, as pour.yaml's third phase; the segment itself runs on to
+the set-down, which is no goal of that phase."""
+UPRIGHT_DEG = 5.0
 
 
 def phase_parameters(
@@ -71,7 +76,8 @@ def phase_parameters(
     pose_at: str = "end",
 ) -> dict[str, float]:
     """The 14 parameters of one phase [start_s, end_s): relative positions at ``pose_at``
-    ("end" or "deepest-tilt"), velocity extremes over the phase, and the wait: the longest
+    ("end", "deepest-tilt" or "upright": the first sample within ``UPRIGHT_DEG`` of upright,
+    else the end), velocity extremes over the phase, and the wait: the longest
     stretch [s] the cup stood still in the phase (every |v_i| <= delta_v [m/s], every
     |omega_i| <= delta_omega [rad/s]), the convergence period of paper 002's Algorithm 1."""
     inside = (traj.time_s >= start_s) & (traj.time_s < end_s)
@@ -82,8 +88,11 @@ def phase_parameters(
         at = index[-1]
     elif pose_at == "deepest-tilt":
         at = index[int(np.argmin(traj.cup_axis[index, 2]))]
+    elif pose_at == "upright":
+        upright = np.flatnonzero(traj.cup_axis[index, 2] >= np.cos(np.radians(UPRIGHT_DEG)))
+        at = index[upright[0]] if len(upright) else index[-1]
     else:
-        raise ValueError(f"pose_at is {pose_at!r}; allowed: 'end', 'deepest-tilt'")
+        raise ValueError(f"pose_at is {pose_at!r}; allowed: 'end', 'deepest-tilt', 'upright'")
     bottom = traj.cup_pos[at]
     top = bottom + traj.cup_height_m * traj.cup_axis[at]
     vectors = {"e1": bottom - traj.target_pos, "e2": top - traj.target_pos, "e3": top - bottom}

@@ -117,6 +117,27 @@ def test_deepest_tilt_pose_of_the_pouring_phase():
     assert deepest["cup-top-behind-bottom"] == pytest.approx(0.108 * math.sin(0.5), abs=1e-4)
     with pytest.raises(ValueError, match="allowed"):
         phase_parameters(traj, 0.0, 3.0, pose_at="middle")
+
+
+def test_upright_pose_of_the_tilt_back_phase():
+    """Tilted 0.5 rad until 2.5 s, upright after: the phase-3 pose is read at 2.5 s, where
+    the cup is upright again, not at the end (the set-down)."""
+    base = synthetic()
+    t = base.time_s
+    angle = np.where(t < 2.5, 0.5, 0.0)
+    axis = np.stack([np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=1)
+    pos = base.cup_pos + np.where((t > 2.5)[:, None], [0.0, 0.0, -0.1], 0.0) * (t[:, None] - 2.5)
+    traj = Trajectory(t, pos, axis, base.cup_twist, base.target_pos)
+    upright = phase_parameters(traj, 2.0, 3.0, pose_at="upright")
+    at = int(np.flatnonzero(t >= 2.5)[0])
+    assert upright["cup-top-above-bottom"] == pytest.approx(0.108)
+    assert upright["cup-bottom-above-maker"] == pytest.approx(pos[at, 2] - 0.02)
+    assert (
+        phase_parameters(traj, 2.0, 3.0)["cup-bottom-above-maker"]
+        < upright["cup-bottom-above-maker"] - 0.04
+    )  # the end is the lowered cup
+    # never upright in the phase: the end
+    assert phase_parameters(traj, 1.0, 2.4, pose_at="upright") == phase_parameters(traj, 1.0, 2.4)
     assert len(PARAMETERS) == 14
 
 
