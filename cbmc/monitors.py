@@ -21,6 +21,7 @@ from robots.liquid import ParticleState
 from robots.plant import PouringPlant
 
 STOP_POURING = "stop-pouring"
+_STOP = frozenset({STOP_POURING})
 
 
 class Monitor(Protocol):
@@ -29,12 +30,16 @@ class Monitor(Protocol):
 
 @dataclass
 class PouringMonitor:
-    """Fires ``stop-pouring`` once, on whichever comes first:
+    """Fires ``stop-pouring`` on whichever comes first, and from then on every cycle (a
+latched condition: a phase that begins later still sees it):
 
     - **volume**: the liquid that has left the cup [ml], plus what the current flow will add
-      during ``lead_s`` (the time the tilt back needs to stop the flow), reaches
-      ``target_ml``. The volume out of the cup is what a wrist force-torque sensor or a scale
-      under the target measures; here it is counted from the particles.
+      during ``lead_s`` reaches ``target_ml``. 0.05 s was chosen on six monitored episodes of
+      contexts drawn with seed 99 (not the evaluation's seed 1): 0.15 s, a guess at the time
+      the tilt back needs, stopped ~7 ml short, because a pour that is tilted back stops
+      flowing sooner than its flow rate suggests. The volume out of the cup is what a wrist
+      force-torque sensor or a scale under the target measures; here it is counted from
+      the particles.
     - **spill**: a particle is classified spilled, or one in flight has fallen below the
       target's rim outside it (it can no longer land on the target).
 
@@ -45,7 +50,7 @@ class PouringMonitor:
     """
 
     target_ml: float
-    lead_s: float = 0.15
+    lead_s: float = 0.05
     window_s: float = 0.1
     phase: str = "tilt-bottle-down"
     tilt_row: str = "cup-top-above-bottom"
@@ -61,7 +66,7 @@ class PouringMonitor:
 
     def __call__(self, plant: PouringPlant, sequencer: PhaseSequencer) -> frozenset[str]:
         if self.fired_at_s is not None:
-            return frozenset()
+            return _STOP
         counts = plant.counts()
         out = counts.total - counts.in_cup
         now = plant.time_s
@@ -103,7 +108,7 @@ class PouringMonitor:
 
     def _fire(self, now: float, reason: str) -> frozenset[str]:
         self.fired_at_s, self.reason = now, reason
-        return frozenset({STOP_POURING})
+        return _STOP
 
     @staticmethod
     def _falling_past_target(plant: PouringPlant) -> bool:

@@ -49,10 +49,11 @@ def test_intervals_become_bindable_values():
 def test_monitored_frame_ends_the_pouring_phase_on_the_monitor():
     frame = load_motion_frame(POUR).bind({}, use_defaults=True)
     monitored = monitored_frame(frame, "tilt-bottle-down")
-    assert [p.end.event for p in monitored.phases] == [None, STOP_POURING, None]
+    assert [p.end.event for p in monitored.phases] == [STOP_POURING, STOP_POURING, None]
     assert monitored.phases[1].end.converged is None  # the monitor decides
     assert monitored.phases[1].end.timeout == frame.phases[1].end.timeout
-    assert monitored.phases[0] == frame.phases[0] and monitored.phases[2] == frame.phases[2]
+    assert monitored.phases[0].end.converged == frame.phases[0].end.converged
+    assert monitored.phases[2] == frame.phases[2]
     with pytest.raises(CbmcError, match="no phase 'pour'"):
         monitored_frame(frame, "pour")
 
@@ -103,7 +104,8 @@ def test_pouring_monitor_fires_on_volume_with_the_flow_lead(lead_s, out_when_fir
             break
     assert monitor.reason == "volume" and plant.counts().in_flight == out_when_fired
     assert monitor.fired_at_s == pytest.approx(out_when_fired * 0.01)
-    assert monitor(plant, NO_PHASE) == frozenset()  # fires once
+    assert monitor(plant, NO_PHASE) == {STOP_POURING}  # latched: a later phase sees it
+    assert monitor.fired_at_s == pytest.approx(out_when_fired * 0.01)
 
 
 def test_pouring_monitor_fires_on_a_particle_falling_past_the_target():

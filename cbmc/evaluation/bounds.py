@@ -47,13 +47,18 @@ def frame_bounds(
 
 
 def monitored_frame(frame: MotionFrame, phase: str, event: str = STOP_POURING) -> MotionFrame:
-    """``frame`` with ``phase`` ending on ``event`` (the pouring monitor's) or its timeout,
-    no longer on convergence: the monitor decides when enough has been poured."""
+    """``frame`` with ``phase`` ending on ``event`` (the pouring monitor's) or its timeout, no
+    longer on convergence (the monitor decides when enough has been poured), and every
+    phase before it also ending on ``event`` (liquid that flows early stops the tilt too)."""
     names = [p.name for p in frame.phases]
     if phase not in names:
         raise CbmcError(f"no phase {phase!r} to monitor; phases: {', '.join(names)}")
-    phases = tuple(
-        replace(p, end=replace(p.end, event=event, converged=None)) if p.name == phase else p
-        for p in frame.phases
-    )
-    return replace(frame, phases=phases)
+    last = names.index(phase)
+    phases = []
+    for index, p in enumerate(frame.phases):
+        if index < last:
+            p = replace(p, end=replace(p.end, event=event))
+        elif index == last:
+            p = replace(p, end=replace(p.end, event=event, converged=None))
+        phases.append(p)
+    return replace(frame, phases=tuple(phases))
