@@ -133,11 +133,11 @@ def episode_row(
     b = segmentation.bounds
     row["task_time_s"] = b[3] - b[0] if b is not None else float("nan")  # lift start -> end
     for index, phase in enumerate(phase_names):
-        params = (
-            phase_parameters(traj, *segmentation.phase(index), pose_at=POSE_AT[index])
-            if segmentation.bounds is not None
-            else {}
-        )
+        params: dict[str, float] = {}
+        if b is not None:
+            start, end = segmentation.phase(index)
+            if end > start:  # an off-pattern episode can have an empty phase: NaN columns
+                params = phase_parameters(traj, start, end, pose_at=POSE_AT[index])
         for name in PARAMETERS:
             row[f"{phase}/{name}"] = params.get(name, float("nan"))
     return row

@@ -151,6 +151,12 @@ def test_row_has_every_column_and_nan_for_unsegmented_episodes():
     assert row["task_time_s"] == pytest.approx(3.0)  # lift start 0 s -> end of recording 3 s
     assert row["b/max-rot-velocity"] == pytest.approx(0.5)
     bad = episode_row(traj, segment({}, 3.0), ["a", "b", "c"], {"episode": "y"})
+    # liquid left only as the cup was set down: phase 3 is empty, its columns NaN
+    late = segment(
+        {"lift": rows((0.0, 2.0)), "rotation": rows((1.0, 1.5)), "leaving": rows((1.8, 2.5))}, 3.0
+    )
+    empty = episode_row(traj, late, ["a", "b", "c"], {"episode": "z"})
+    assert not empty["valid"] and math.isnan(empty["c/wait"]) and not math.isnan(empty["a/wait"])
     assert not bad["valid"] and math.isnan(bad["a/wait"]) and "never lifted" in bad["flag"]
 
 
