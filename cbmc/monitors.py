@@ -31,7 +31,7 @@ class Monitor(Protocol):
 @dataclass
 class PouringMonitor:
     """Fires ``stop-pouring`` on whichever comes first, and from then on every cycle (a
-latched condition: a phase that begins later still sees it):
+    latched condition: a phase that begins later still sees it):
 
     - **volume**: the liquid that has left the cup [ml], plus what the current flow will add
       during ``lead_s`` reaches ``target_ml``. 0.05 s was chosen on six monitored episodes of
