@@ -235,7 +235,7 @@ def _pour(args: argparse.Namespace) -> int:
         plot=args.plot or None,
     )
     print(text)
-    written = [p for p in (args.video, args.plot) if p]
+    written = [p for p in (args.video, args.plot) if p and Path(p).exists()]
     if written:
         print(f"wrote {', '.join(written)}")
     return 0

@@ -157,10 +157,16 @@ def pour(
 
         writer = VideoWriter(video)
 
+    video_problem = ""
+
     def on_step(plant: Any) -> None:
+        nonlocal writer, video_problem
         timeline(plant)
         if writer is not None:
-            writer.on_step(plant)
+            try:
+                writer.on_step(plant)
+            except CbmcError as exc:  # no OpenGL here: the episode matters more than its film
+                video_problem, writer = str(exc), None
 
     try:
         result, bounds, monitor = condition_episode(
@@ -172,4 +178,6 @@ def pour(
     if plot:
         plot_timeline(timeline, result.timeline, target_ml, Path(plot))
     text = describe(result, frame, bounds, monitor, context_of(config))
+    if video_problem:
+        text += f"\nno video: {video_problem}"
     return result, text

@@ -263,3 +263,19 @@ def test_the_monitor_tilts_a_too_shallow_pour_on_until_the_target_is_out():
     assert monitored.timeline[1].ended_by.value == "event"
     # it fired on the flow it saw (out + flow x lead >= target) and liquid landed on the maker
     assert monitor.reason == "volume" and monitored.poured_ml > 0.3 * 30.0
+
+
+@pytest.mark.slow
+def test_the_main_job_pours_once_and_writes_its_video_and_plot(tmp_path: Path):
+    env = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "cache")}
+    done = subprocess.run(
+        cbmc("pour"), cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900
+    )
+    assert done.returncode == 0, done.stderr
+    out = done.stdout
+    for text in ("context (unseen)", "predicted bounds", "pouring monitor", "poured", "success"):
+        assert text in out
+    assert (tmp_path / "pour.mp4").stat().st_size > 10_000
+    assert (tmp_path / "pour-timeline.png").stat().st_size > 10_000
+    cached = list((tmp_path / "cache" / "cbmc").glob("rf-*.joblib"))
+    assert len(cached) == 1  # the fitted forest is kept for the next run
