@@ -167,7 +167,13 @@ def _run(spec: EpisodeSpec) -> dict[str, Any]:
         "target_ml": spec.target_ml,
         "segmentation": {"valid": seg.valid, "reason": seg.reason, "bounds": seg.bounds},
         "monitor": (
-            {"fired_at_s": monitor.fired_at_s, "reason": monitor.reason} if monitor else None
+            {
+                "fired_at_s": monitor.fired_at_s,
+                "reason": monitor.reason,
+                "deepened_m": monitor.deepened_m,
+            }
+            if monitor
+            else None
         ),
     }
     out: dict[str, Any] = {"name": spec.name, "line": line}

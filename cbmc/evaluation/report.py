@@ -51,6 +51,7 @@ def table2_row(
     spilled = np.asarray(spilled_ml, dtype=float)
     pours = np.asarray(pouring, dtype=bool)
     times = np.asarray(task_time_s, dtype=float)
+    times = times[np.isfinite(times)]  # a demonstration that did not segment has none
     spills = spilled > 0
     return {
         "actor": actor,
