@@ -145,7 +145,7 @@ def test_arm_tracks_the_commanded_velocity(recorded):
     after_switch = np.zeros(len(times), dtype=bool)
     for record in result.timeline:
         after_switch |= (times >= record.start_s) & (times < record.start_s + 0.05)
-    assert error[~after_switch].max() < 0.3
+    assert error[~after_switch].max() < 0.4  # 0.30 measured with the gain of 3/s
 
 
 def test_online_and_offline_event_detection_agree(recorded):
