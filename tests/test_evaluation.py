@@ -140,6 +140,21 @@ def test_contexts_are_unseen_and_shared_by_conditions():
     assert draw_context(1, 5) == draw_context(1, 5) != draw_context(2, 5)
 
 
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--conditions", "learned,cheap"], "conditions cheap: allowed learned, fixed, monitored"),
+        (["--episodes", "0"], "must be >= 1"),
+        (["--table", "absent.csv"], "absent.csv: no feature table"),
+    ],
+)
+def test_evaluate_refuses_bad_arguments_clearly(tmp_path: Path, args, message, capsys):
+    from cbmc.cli import main
+
+    assert main(["evaluate", "--out", str(tmp_path / "r"), *args]) == 2
+    assert message in capsys.readouterr().err
+
+
 TABLE2_KEYS = {
     "episodes",
     "with_pouring",
@@ -279,3 +294,15 @@ def test_the_main_job_pours_once_and_writes_its_video_and_plot(tmp_path: Path):
     assert (tmp_path / "pour-timeline.png").stat().st_size > 10_000
     cached = list((tmp_path / "cache" / "cbmc").glob("rf-*.joblib"))
     assert len(cached) == 1  # the fitted forest is kept for the next run
+
+
+def test_a_campaign_folder_is_not_resumed_with_other_settings(tmp_path: Path, capsys):
+    from cbmc.cli import main
+
+    out = tmp_path / "r"
+    out.mkdir()
+    settings = {"learner": "rf", "seed": 1, "record": True}
+    (out / "campaign.json").write_text(json.dumps(settings))
+    assert main(["evaluate", "--out", str(out), "--seed", "2", "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "other settings" in err and "seed" in err

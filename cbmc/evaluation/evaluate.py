@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from cbmc.errors import CbmcError
-from cbmc.evaluation.campaign import LEARNER_OF, Campaign, print_progress
+from cbmc.evaluation.campaign import CONDITIONS, LEARNER_OF, Campaign, print_progress
 from cbmc.evaluation.report import (
     PAPER_TABLE2,
     campaign_rows,
@@ -67,6 +67,13 @@ def evaluate(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run (or resume) the campaign under ``out`` and write its reports; the summary."""
+    unknown = [c for c in conditions if c not in CONDITIONS]
+    if unknown or not conditions:
+        raise CbmcError(
+            f"conditions {', '.join(unknown) or '(none)'}: allowed {', '.join(CONDITIONS)}"
+        )
+    if episodes < 1 or workers < 1:
+        raise CbmcError(f"--episodes ({episodes}) and --workers ({workers}) must be >= 1")
     out = Path(out)
     table = Path(table or default_table())
     frame = Path(frame or default_frame())
