@@ -146,7 +146,7 @@ def test_the_shipped_table_trains(tmp_path: Path):
     """The default data set: every pour.yaml parameter gets a finite interval."""
     table = read_table(Path(__file__).parents[1] / "data" / "demos.csv")
     assert table.n >= 100 and len(table.goals) == 42
-    rf = RandomForestBounds(n_estimators=20).fit(table)
+    rf = RandomForestBounds(n_estimators=50).fit(table)  # enough for every sample to be OOB
     bounds = rf.predict_bounds(context(500.0))
     assert len(bounds) == 42
     assert all(np.isfinite(v).all() and v[0] <= v[1] for v in bounds.values())
