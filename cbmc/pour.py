@@ -45,11 +45,13 @@ def cache_dir() -> Path:
 
 
 def cached_learner(table: Path, learner: str = "rf") -> tuple[Any, Path, bool]:
-    """(fitted learner, its file, whether it came from the cache)."""
+    """(fitted learner, its file, whether it came from the cache). The cache is keyed by the
+    table's bytes and the code version, so a new table or release fits afresh."""
+    from cbmc import __version__
     from cbmc.evaluation.evaluate import train
     from learners.base import load_learner
 
-    digest = hashlib.sha256(table.read_bytes()).hexdigest()[:16]
+    digest = hashlib.sha256(table.read_bytes() + __version__.encode()).hexdigest()[:16]
     path = cache_dir() / f"{learner}-{digest}.joblib"
     if path.exists():
         try:
