@@ -179,9 +179,9 @@ def _solvers(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from cbmc.evaluation.evaluate import train
+    from cbmc.evaluation.evaluate import default_table, train
 
-    learner = train(args.learner, args.table, args.out)
+    learner = train(args.learner, args.table or default_table(), args.out)
     used = [r for r in learner.fit_report() if r["source"] != "interquartile"]
     print(f"{args.learner} fitted on {learner.n_samples_} demonstrations -> {args.out}")
     for row in used:
@@ -317,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
     features.set_defaults(run=_demos_features)
     train = commands.add_parser("train", help="fit a learner on a feature table (joblib)")
     train.add_argument("--learner", default="rf", choices=["rf", "fixed"])
-    train.add_argument("--table", default="data/demos.csv", metavar="FILE.csv")
+    train.add_argument("--table", default=None, help="feature table (default: data/demos.csv)")
     train.add_argument("--out", required=True, metavar="FILE.joblib")
     train.set_defaults(run=_train)
     evaluate = commands.add_parser(
