@@ -28,23 +28,28 @@ DEFAULT_TASK_WEIGHT = 1.0
 
 def _bound_vector(value: object, dim: int, what: str) -> np.ndarray:
     try:
-        array = np.broadcast_to(np.asarray(value, dtype=float), (dim,)).copy()
+        array = np.array(value, dtype=float)  # a fresh copy
+        if array.ndim == 0:  # a number: the same bound on every row
+            array = np.full(dim, float(array))
+        elif array.shape != (dim,):
+            array = np.broadcast_to(array, (dim,)).copy()
     except (TypeError, ValueError) as exc:
         raise ConfigurationError(
             f"{what} must be a number or {dim} numbers, got {value!r}"
         ) from exc
-    if np.any(np.isnan(array)):
+    if np.isnan(array).any():
         raise ConfigurationError(f"{what} must not be NaN, got {value!r}")
     array.flags.writeable = False
     return array
 
 
 def check_bounds(lower: np.ndarray, upper: np.ndarray, what: str) -> None:
-    """Raise ConfigurationError unless lower <= upper element-wise (no NaN)."""
-    if np.any(np.isnan(lower)) or np.any(np.isnan(upper)):
+    """Raise ConfigurationError unless lower <= upper element-wise (no NaN). Called on
+    every streamed bound update: array methods, no Python loops."""
+    if np.isnan(lower).any() or np.isnan(upper).any():
         raise ConfigurationError(f"{what}: bounds must not be NaN")
-    bad = np.flatnonzero(lower > upper)
-    if bad.size:
+    if (lower > upper).any():
+        bad = np.flatnonzero(lower > upper)
         i = int(bad[0])
         raise ConfigurationError(
             f"{what}: lower bound {lower[i]:g} > upper bound {upper[i]:g} at row {i}; "

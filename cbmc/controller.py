@@ -58,7 +58,7 @@ def _all_finite(vector: np.ndarray) -> bool:
 
 def _finite(bounds: np.ndarray) -> np.ndarray:
     """Infinite bounds as the QP's INF (solvers take +-1e30 as "none")."""
-    return np.clip(bounds, -INF, INF)
+    return bounds.clip(-INF, INF)
 
 
 class ControllerStatus(enum.Enum):
