@@ -20,9 +20,9 @@ import numpy as np
 from cbmc.controller import ControllerStatus, Observation
 from cbmc.kinematics import Pose
 from cbmc.motion_frame import MotionFrame, PhaseRecord, PhaseSequencer, compile_motion_frame
-from learners.segmentation import Segmentation, event_rows, segment
+from learners.segmentation import Segmentation, segment
 from robots.arm import load_arm
-from robots.events import Interval
+from robots.events import Interval, interval_rows
 from robots.liquid import ParticleCounts
 from robots.plant import PouringPlant
 from robots.scene import SceneConfig, attach_cup, build_scene, random_cup_xy
@@ -59,7 +59,7 @@ class EpisodeResult:
     @property
     def segmentation(self) -> Segmentation:
         """The episode segmented like a demonstration (``learners.segmentation``)."""
-        return segment(event_rows(self.events), self.end_time_s)
+        return segment(interval_rows(self.events), self.end_time_s)
 
     @property
     def pouring(self) -> bool:

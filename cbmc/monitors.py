@@ -93,7 +93,7 @@ class PouringMonitor:
             self._last_flow_s, self._deepening = now, False
             return
         dry = now - self._last_flow_s >= self.dry_s
-        if not dry or not (self._deepening or plant.tilt_rate() < self.still_rad_s):
+        if not dry or not (self._deepening or plant.signals.cup_angular_speed < self.still_rad_s):
             return
         self._deepening = True
         controller = current.controller

@@ -16,9 +16,8 @@ detector fires and goes on while lifted counts: a controller tilts and lifts at 
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -42,17 +41,6 @@ class Segmentation:
 def _rows(events: Mapping[str, np.ndarray], name: str) -> np.ndarray:
     rows = np.asarray(events.get(name, np.zeros((0, 2))), dtype=float).reshape(-1, 2)
     return rows[np.argsort(rows[:, 0])] if len(rows) else rows
-
-
-def event_rows(intervals: Mapping[str, Sequence[Any]]) -> dict[str, np.ndarray]:
-    """Rows (n, 2) [start, end] (NaN end: open) from interval objects with ``start_s`` and
-    ``end_s`` (None while open), e.g. ``robots.events.Interval``."""
-    return {
-        name: np.array(
-            [[i.start_s, np.nan if i.end_s is None else i.end_s] for i in items], dtype=float
-        ).reshape(-1, 2)
-        for name, items in intervals.items()
-    }
 
 
 def segment(events: Mapping[str, np.ndarray], end_time_s: float) -> Segmentation:

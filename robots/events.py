@@ -18,7 +18,7 @@ A leaf module: only numpy and the standard library, never ``cbmc``.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -437,3 +437,14 @@ def detect_offline_arrays(
         for s, w, i, r in zip(supported, speed, inside, rested, strict=True)
     ]
     return detect_offline(steps, dt, t0_s, **detector_options)
+
+
+def interval_rows(intervals: Mapping[str, Sequence[Interval]]) -> dict[str, np.ndarray]:
+    """Intervals as (n, 2) [start, end] rows per event (NaN end: still open), the form the
+    recordings store and ``learners.segmentation.segment`` reads."""
+    return {
+        name: np.array(
+            [[i.start_s, np.nan if i.end_s is None else i.end_s] for i in items], dtype=float
+        ).reshape(-1, 2)
+        for name, items in intervals.items()
+    }

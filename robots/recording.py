@@ -25,6 +25,8 @@ from typing import Any
 import h5py
 import numpy as np
 
+from robots.events import interval_rows
+
 _NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
@@ -197,13 +199,7 @@ class EpisodeRecorder:
             node[leaf] = np.asarray(values)
         out["particles"] = {k: np.asarray(v) for k, v in self._particles.items()}
         if events is not None:
-            out["events"] = {
-                name: np.array(
-                    [[i.start_s, np.nan if i.end_s is None else i.end_s] for i in intervals],
-                    dtype=float,
-                ).reshape(-1, 2)
-                for name, intervals in events.items()
-            }
+            out["events"] = interval_rows(events)
         return out
 
 

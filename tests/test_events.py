@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from learners.segmentation import event_rows, segment
+from learners.segmentation import segment
 from robots.events import (
     EventDetectors,
     Interval,
@@ -19,6 +19,7 @@ from robots.events import (
     StepSignals,
     detect_offline,
     detect_offline_arrays,
+    interval_rows,
 )
 
 DT = 0.01
@@ -431,7 +432,7 @@ def test_pouring_pattern_from_detected_episode():
         Interval("rotation", 160 * dt, 200 * dt),
     ]
     assert intervals["leaving"] == [Interval("leaving", 101 * dt, 151 * dt)]
-    assert segment(event_rows(intervals), 3.0).valid
+    assert segment(interval_rows(intervals), 3.0).valid
     # Without the first tilt, particles leave before the cup rotates: no pouring pattern.
     late = [
         StepSignals(s.cup_supported, 0.0 if k < 150 else s.cup_angular_speed, s.in_cup, s.landed)
@@ -439,4 +440,4 @@ def test_pouring_pattern_from_detected_episode():
     ]
     late_intervals = detect_offline(late, dt)
     assert late_intervals["rotation"] == [Interval("rotation", 160 * dt, 200 * dt)]
-    assert not segment(event_rows(late_intervals), 3.0).valid
+    assert not segment(interval_rows(late_intervals), 3.0).valid
