@@ -143,7 +143,9 @@ def run_episode(
     monitored: frozenset[str] = frozenset()
     for _ in range(steps):
         observation = Observation(plant.arm_q(), frames)
-        events = plant.events.new_events() | monitored
+        events = plant.events.new_events()
+        if monitored:
+            events = events | monitored
         c_dot, status = sequencer.step(observation, plant.cup_twist(), events)
         if sequencer.done:
             break
