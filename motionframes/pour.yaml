@@ -113,7 +113,7 @@ phases:
         gain: 3.0
       - name: cup-top-behind-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}
-        bounds: {learn: [0.095, 0.108]}
+        bounds: {learn: [0.095, 0.104]}
         gain: 3.0
       - name: cup-top-left-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: y}
@@ -121,7 +121,7 @@ phases:
         gain: 3.0
       - name: cup-top-above-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: z}
-        bounds: {learn: [-0.045, 0.0]}
+        bounds: {learn: [0.03, 0.045]}
         gain: 3.0
     end:
       converged: {wait: {learn: 1.0}, delta-v: 0.005, delta-omega: 0.02}

@@ -1,18 +1,66 @@
-"""Where each particle of the liquid is: in the cup, in flight, poured or spilled.
+"""The liquids, and where each particle of the liquid is: in the cup, in flight, poured or
+spilled.
 
-A particle is *in cup* while its centre is inside the cup's cylinder (up to two radii above
-the rim, for sloshing), *poured* once it has come to rest on the target, *spilled* once it
-has come to rest anywhere else; otherwise it is *in flight*. Poured and spilled are final.
-Every particle is in exactly one state, so poured + spilled + in cup + in flight = total.
-Volumes are nominal: each particle stands for capacity / (particles of a full cup).
+The liquid in the held cup is a level-surface reservoir (``cbmc.robots.reservoir``) whose
+volume is whole particles: a particle is *in cup* while it is part of that volume (parked out
+of the scene, asleep), *in flight* from when it leaves over the lip, *poured* once it has come
+to rest on the target, *spilled* once it has come to rest anywhere else. Poured and spilled
+are final; an emitted particle that falls back into the cup rejoins the reservoir. Every
+particle is in exactly one state, so poured + spilled + in cup + in flight = total. A
+particle's volume is its sphere's own volume (``LiquidSpec.particle_ml``).
 """
 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class LiquidSpec:
+    """A liquid: its density and viscosity, and the spheres it leaves the cup as.
+
+    ``viscosity_pa_s`` sets how it flows over the lip (``cbmc.robots.reservoir``: a weir for
+    water, a gravity film for a batter); ``discharge_coefficient`` is the weir's C_d. Each
+    sphere of radius ``particle_radius_m`` carries its own volume of liquid;
+    ``particle_friction`` is the sliding friction between spheres once out of the cup (0:
+    frictionless, they spread like water; a batter's stick and stay where they land)."""
+
+    name: str
+    density_kg_m3: float
+    viscosity_pa_s: float
+    particle_radius_m: float = 0.0056  # 0.736 ml: paper 002 counted 0.73 ml per sphere
+    discharge_coefficient: float = 0.6
+    particle_friction: float = 0.0
+
+    def __post_init__(self) -> None:
+        for what in ("density_kg_m3", "viscosity_pa_s", "particle_radius_m"):
+            value = getattr(self, what)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"liquid {self.name!r}: {what} must be positive, got {value}")
+
+    @property
+    def particle_volume_m3(self) -> float:
+        return 4.0 / 3.0 * math.pi * self.particle_radius_m**3
+
+    @property
+    def particle_ml(self) -> float:
+        return self.particle_volume_m3 * 1e6
+
+    @property
+    def particle_mass_kg(self) -> float:
+        return self.density_kg_m3 * self.particle_volume_m3
+
+
+LIQUIDS = {
+    "water": LiquidSpec("water", density_kg_m3=998.0, viscosity_pa_s=1.0e-3),
+    "batter": LiquidSpec("batter", density_kg_m3=1050.0, viscosity_pa_s=1.0, particle_friction=0.8),
+}
+"""The named liquids (``--liquid``): water, and a pancake batter (paper 002's liquid; a
+typical batter is 1-10 Pa s)."""
 
 
 class ParticleState(enum.IntEnum):
@@ -58,43 +106,71 @@ class TargetRegion:
 
 
 class ParticleClassifier:
-    """Per-step classification of N particles (vectorised; a few numpy calls per step)."""
+    """Per-step classification of the N particles that have left the cup (vectorised over
+    those only: the parked ones are in the cup by definition).
+
+    ``cup_radius``, ``floor``, ``cup_height``: the cup's inner cylinder [m] (cup axes); an
+    emitted particle whose centre enters it falls back into the liquid (``update`` returns
+    it). One that clings to the cup's outside (within ``cling_m`` of its outer radius
+    ``outer_radius``) is still in flight: only what rests off the cup has landed."""
 
     def __init__(
         self,
         n: int,
         cup_radius: float,
+        floor: float,
         cup_height: float,
-        particle_radius: float,
         target: TargetRegion,
+        outer_radius: float | None = None,
+        cling_m: float = 0.0,
         rest_speed: float = 0.03,
         rest_time_steps: int = 50,
     ) -> None:
         self.state = np.full(n, ParticleState.IN_CUP, dtype=np.int8)
         self._rest_steps = np.zeros(n, dtype=np.int32)
-        self._cup_r2 = (cup_radius + particle_radius) ** 2
-        self._cup_z = (-particle_radius, cup_height + 2 * particle_radius)
+        self._cup_r2 = cup_radius**2
+        self._cup_z = (floor, cup_height)
+        reach = (outer_radius if outer_radius is not None else cup_radius) + cling_m
+        self._cling_r2 = reach**2
+        self._cling_z = (-cling_m, cup_height + cling_m)
         self._rest_speed2 = rest_speed**2
         self._rest_steps_needed = rest_time_steps
         self._target = target
 
+    def emit(self, index: int) -> None:
+        """Particle ``index`` has left the cup."""
+        self.state[index] = ParticleState.IN_FLIGHT
+        self._rest_steps[index] = 0
+
     def update(
         self,
+        active: np.ndarray,
         positions: np.ndarray,
         velocities: np.ndarray,
         cup_rotation: np.ndarray,
         cup_origin: np.ndarray,
-    ) -> None:
-        """positions, velocities: (N, 3) world [m], [m/s]; cup pose in the world."""
+    ) -> np.ndarray:
+        """``active``: indices of the particles in flight (their positions and velocities,
+        (k, 3) world [m], [m/s]); cup pose in the world. Returns the indices that fell back
+        into the cup (now in the cup again)."""
+        if len(active) == 0:
+            return active
         local = (positions - cup_origin) @ cup_rotation
+        radial2 = local[:, 0] ** 2 + local[:, 1] ** 2
         in_cup = (
-            (local[:, 0] ** 2 + local[:, 1] ** 2 <= self._cup_r2)
+            (radial2 <= self._cup_r2)
             & (local[:, 2] >= self._cup_z[0])
             & (local[:, 2] <= self._cup_z[1])
         )
+        clinging = (
+            (radial2 <= self._cling_r2)
+            & (local[:, 2] >= self._cling_z[0])
+            & (local[:, 2] <= self._cling_z[1])
+        )
         slow = np.einsum("ij,ij->i", velocities, velocities) <= self._rest_speed2
-        self._rest_steps = np.where(slow & ~in_cup, self._rest_steps + 1, 0)
-        resting = self._rest_steps >= self._rest_steps_needed
+        slow &= ~clinging
+        rest = self._rest_steps[active] = np.where(slow, self._rest_steps[active] + 1, 0)
+        resting = rest >= self._rest_steps_needed
         t = self._target
         dx, dy = positions[:, 0] - t.center_xy[0], positions[:, 1] - t.center_xy[1]
         on_target = (
@@ -102,11 +178,12 @@ class ParticleClassifier:
             & (positions[:, 2] >= t.z_min)
             & (positions[:, 2] <= t.z_max)
         )
-        free = self.state < ParticleState.POURED  # poured and spilled are final
-        new = np.where(in_cup, ParticleState.IN_CUP, ParticleState.IN_FLIGHT)
-        new = np.where(resting & on_target, ParticleState.POURED, new)
-        new = np.where(resting & ~on_target, ParticleState.SPILLED, new)
-        self.state = np.where(free, new, self.state).astype(np.int8)
+        new = np.full(len(active), ParticleState.IN_FLIGHT, dtype=np.int8)
+        new[resting & on_target] = ParticleState.POURED
+        new[resting & ~on_target] = ParticleState.SPILLED
+        new[in_cup] = ParticleState.IN_CUP
+        self.state[active] = new
+        return active[in_cup]
 
     def counts(self) -> ParticleCounts:
         c = np.bincount(self.state, minlength=4)
@@ -117,12 +194,12 @@ class ParticleClassifier:
 class GroundTruth:
     """What the liquid really did by one step (``PouringPlant.ground_truth()``): for
     evaluation and reports only, never for learners or monitors (they read ``Sensors``).
-    Volumes are nominal: ``particle_ml`` [ml] per particle."""
+    ``particle_ml`` [ml] per particle."""
 
     time_s: float  # [s] plant time
     step: int  # plant steps since reset
     counts: ParticleCounts
-    particle_ml: float  # [ml] nominal volume of one particle
+    particle_ml: float  # [ml] volume of one particle
     states: np.ndarray  # (N,) int8 ParticleState per particle (read-only copy)
 
     @property

@@ -17,7 +17,14 @@ import mujoco
 import numpy as np
 
 from cbmc.robots.events import EventDetectors, StepSignals
-from cbmc.robots.liquid import GroundTruth, ParticleClassifier, ParticleCounts, TargetRegion
+from cbmc.robots.liquid import (
+    GroundTruth,
+    ParticleClassifier,
+    ParticleCounts,
+    ParticleState,
+    TargetRegion,
+)
+from cbmc.robots.reservoir import Reservoir
 from cbmc.robots.scene import CUP_FRAME, SUPPORT_GAP_M, TABLE_TOP_M, BuiltScene
 from cbmc.robots.sensors import (
     ForceTorqueSensor,
@@ -95,12 +102,19 @@ class PouringPlant:
         self._twist = np.zeros(6)  # [v; omega], computed once per step
         self.gravity_m_s2 = float(-m.opt.gravity[2])
         cfg = scene.config
-        # the liquid's density [kg/m^3]: a particle's mass over its nominal volume (1 g per
-        # 2.38 ml: ~420 kg/m^3), what turns a weight the F/T or the scale feels into a volume
-        self.liquid_density_kg_m3 = (
-            cfg.liquid.mass / scene.particle_volume_m3 if scene.particle_volume_m3 else math.nan
-        )
+        self.liquid = cfg.liquid_spec
+        # what turns a weight the F/T or the scale feels into a volume [kg/m^3]
+        self.liquid_density_kg_m3 = self.liquid.density_kg_m3
+        self._liquid_body = m.body(scene.liquid_body).id
+        chain, body = [], self._liquid_body
+        while body > 0:
+            chain.append(body)
+            body = int(m.body_parentid[body])
+        self._liquid_chain = np.array(chain)  # its subtree masses follow its mass
+        self._min_gap2 = (2.0 * self.liquid.particle_radius_m) ** 2
+        self._particle_z_force = self.liquid.particle_mass_kg * -float(m.opt.gravity[2])
         self._cup_outer_radius = cfg.cup.radius + cfg.cup.wall
+        self._cup_radius2 = cfg.cup.radius**2
         self._cup_height = cfg.cup.height
         # (top height [m], centre xy, radius or None for the whole table)
         self._surfaces: list[tuple[float, tuple[float, float], float | None]] = [
@@ -113,7 +127,10 @@ class PouringPlant:
         if cfg.kind == "pancake":
             top = cfg.maker_height
             self._target_region = TargetRegion(
-                cfg.target_xy, cfg.maker_radius, top - 0.005, top + 6 * cfg.liquid.radius
+                cfg.target_xy,
+                cfg.maker_radius,
+                top - 0.005,
+                top + 12 * self.liquid.particle_radius_m,  # a pile of batter stands high
             )
         else:
             self._target_region = TargetRegion(
@@ -123,7 +140,7 @@ class PouringPlant:
 
     def reset(self) -> None:
         """Back to the start: the arm holding the cup on the table, the liquid at rest in it,
-        every particle in the cup, no events."""
+        every particle in the cup (asleep in the pool), no events."""
         d = self.data
         mujoco.mj_resetData(self.model, d)
         d.qpos[self._arm_qpos] = self.scene.q0
@@ -137,10 +154,29 @@ class PouringPlant:
         self.classifier = ParticleClassifier(
             self.n_particles,
             cfg.cup.radius,
+            cfg.cup.floor,
             cfg.cup.height,
-            cfg.liquid.radius,
             self._target_region,
+            outer_radius=self._cup_outer_radius,
+            cling_m=2.5 * self.liquid.particle_radius_m,
         )
+        liquid = self.liquid
+        self.reservoir = Reservoir(
+            cfg.cup.profile(),
+            cfg.cup.floor,
+            self.n_particles,
+            liquid.particle_volume_m3,
+            liquid.density_kg_m3,
+            liquid.viscosity_pa_s,
+            liquid.discharge_coefficient,
+            self._cup_outer_radius,
+            liquid.particle_radius_m,
+            self.gravity_m_s2,
+            np.random.default_rng([cfg.seed, 1]),
+        )
+        self._parked = list(range(self.n_particles - 1, -1, -1))  # a stack: pop() emits
+        self._set_liquid_mass()
+        mujoco.mj_forward(self.model, d)
         self.events = EventDetectors(self.dt, **EVENT_OPTIONS)
         self._steps = 0
         self._twist_step = -1  # the step whose cup twist ``_twist`` holds
@@ -308,7 +344,7 @@ class PouringPlant:
         return self._truth
 
     def ml(self, particles: int) -> float:
-        """Nominal volume [ml] of a number of particles."""
+        """Volume [ml] of a number of particles."""
         return particles * self.particle_volume_m3 * 1e6
 
     # -- stepping -------------------------------------------------------------------------------
@@ -319,13 +355,86 @@ class PouringPlant:
         mujoco.mj_step(self.model, d)
         k = self._steps = self._steps + 1  # first: what is read from here on is step k's
         pose = self.cup_pose()  # read once per step: the classifier and the signals share it
-        self.classifier.update(self.particle_positions(), self.particle_velocities(), *pose)
+        self._pour(pose)
         self.signals = self._signals(pose)
         self.events.update(self.time_s, self.signals)
         if self.ft_sensor.filtered:  # stateful sensor models see every step
             self.ft_sensor.advance(k, d.sensordata[self._ft_slice])
         if self.scale_sensor is not None:
             self.scale_sensor.advance(k, d.sensordata[self._scale_z])
+
+    def _pour(self, pose: tuple[np.ndarray, np.ndarray]) -> None:
+        """The liquid's step: what flows over the lip leaves as particles, the particles in
+        flight are classified, those that fell back rejoin the cup's liquid."""
+        self.reservoir.step(pose[0], pose[1], self._step_twist(), self.dt, self._release_if_room)
+        d, classifier = self.data, self.classifier
+        active = np.flatnonzero(classifier.state == ParticleState.IN_FLIGHT)
+        if len(active):
+            positions = self.particle_positions()[active]
+            velocities = self.particle_velocities()[active]
+            back = classifier.update(active, positions, velocities, *pose)
+            for i in back:  # parked again, awake, held against gravity out of the scene
+                qpos = self._particle_qpos.start + 3 * i
+                qvel = self._particle_dof.start + 3 * i
+                d.qpos[qpos : qpos + 3] = 0.0
+                d.qvel[qvel : qvel + 3] = 0.0
+                d.qfrc_applied[qvel + 2] = self._particle_z_force
+                self._parked.append(int(i))
+            self.reservoir.absorb(len(back))
+        self._set_liquid_mass()
+
+    def _release_if_room(self, position: np.ndarray, velocity: np.ndarray) -> bool:
+        """Release a particle at ``position`` [m] unless it would overlap one already out of
+        the cup; whether it was released."""
+        out = np.flatnonzero(self.classifier.state != ParticleState.IN_CUP)
+        if len(out):
+            gap = self.particle_positions()[out] - position
+            if np.einsum("ij,ij->i", gap, gap).min() < self._min_gap2:
+                return False
+        self._release(position, velocity)
+        return True
+
+    def release_particles(
+        self, positions: np.ndarray, velocities: np.ndarray | None = None
+    ) -> None:
+        """Take len(positions) particles' worth of liquid out of the cup and put them at
+        ``positions`` (k, 3) world [m] with ``velocities`` (k, 3) [m/s] (default at rest):
+        a scripted transfer, e.g. to weigh a known amount in the glass."""
+        positions = np.atleast_2d(np.asarray(positions, dtype=float))
+        if len(positions) > self.reservoir.in_cup:
+            raise ValueError(
+                f"{len(positions)} particles asked for, {self.reservoir.in_cup} in the cup"
+            )
+        speeds = np.zeros_like(positions) if velocities is None else np.atleast_2d(velocities)
+        for position, velocity in zip(positions, speeds, strict=True):
+            self.reservoir.in_cup -= 1
+            self._release(position, velocity)
+        self._set_liquid_mass()
+
+    def _release(self, position: np.ndarray, velocity: np.ndarray) -> None:
+        """A parked particle wakes at ``position`` with ``velocity`` (world), in flight."""
+        d, i = self.data, self._parked.pop()
+        qpos = self._particle_qpos.start + 3 * i
+        qvel = self._particle_dof.start + 3 * i
+        d.qpos[qpos : qpos + 3] = position - self.scene.particle_start[i]
+        d.qvel[qvel : qvel + 3] = velocity
+        if not np.any(velocity):  # MuJoCo wakes a sleeping tree that moves: 1 um/s down
+            d.qvel[qvel + 2] = -1e-6
+        d.qfrc_applied[qvel + 2] = 0.0
+        self.classifier.emit(i)
+
+    def _set_liquid_mass(self) -> None:
+        """The liquid body carries the reservoir's mass at its centre (an upright slug's
+        inertia), and every body above it the subtree mass that goes with it."""
+        m, b = self.model, self._liquid_body
+        mass = max(self.reservoir.mass_kg, 1e-9)
+        m.body_subtreemass[self._liquid_chain] += mass - m.body_mass[b]
+        m.body_mass[b] = mass
+        m.body_ipos[b] = self.reservoir.com_local()
+        r2 = self._cup_radius2
+        length = self.reservoir.volume_m3 / (math.pi * r2)
+        side = mass * (3 * r2 + length * length) / 12.0
+        m.body_inertia[b] = (max(side, 1e-12), max(side, 1e-12), max(0.5 * mass * r2, 1e-12))
 
     def tilt_rate(self, rotation: np.ndarray | None = None) -> float:
         """How fast the cup tilts [rad/s]: its angular speed about horizontal-ish axes, i.e.

@@ -1,6 +1,10 @@
-"""The pouring scenes: table, Panda, the cup held in the hand with its particle liquid, and a
-target (the pancake maker of paper 002, or a glass on a scale). Built with ``mujoco.MjSpec``
-on the arm of ``cbmc.robots.mujoco_arm`` (same URDF as Pinocchio). Calibration: docs/plant.md.
+"""The pouring scenes: table, Panda, the cup held in the hand with its liquid, and a target
+(the pancake maker of paper 002, or a glass on a scale). Built with ``mujoco.MjSpec`` on the
+arm of ``cbmc.robots.mujoco_arm`` (same URDF as Pinocchio). Calibration: docs/plant.md.
+
+The liquid in the cup is a massive body whose mass and centre follow the reservoir
+(``cbmc.robots.reservoir``); the particles it pours wait asleep in a pool under the table,
+one per ``LiquidSpec.particle_ml`` of the liquid, until they leave over the lip.
 
 World: z up, the table top at z = 0, the arm's base at the origin. The cup is fixed to the
 hand's TCP in a side grasp (``CUP_IN_TOOL``); its origin is its bottom centre.
@@ -16,6 +20,8 @@ import numpy as np
 
 from cbmc.robots.arm import PinocchioArm, load_arm
 from cbmc.robots.ik import place_upright
+from cbmc.robots.level_surface import RevolutionProfile
+from cbmc.robots.liquid import LIQUIDS, LiquidSpec
 from cbmc.robots.mujoco_arm import arm_spec
 
 TABLE_TOP_M = 0.0
@@ -45,22 +51,20 @@ class CupGeometry:
     walls: int = 16
     mass: float = 0.12  # [kg]
 
+    def profile(self) -> RevolutionProfile:
+        """The inner wall, from the floor's top to the lip."""
+        return RevolutionProfile.cylinder(self.radius, self.height - self.floor)
+
     @property
     def capacity_m3(self) -> float:
-        return math.pi * self.radius**2 * self.height
-
-
-@dataclass(frozen=True)
-class LiquidSpec:
-    """Spheres of radius ``radius`` [m], ``mass`` [kg] each, with 3 slide joints."""
-
-    radius: float = 0.0056  # 356 particles fill the cup (<= ~400 keeps the loop fast)
-    mass: float = 0.001
-    gap: float = 0.0004  # [m] between neighbours in the starting lattice
+        """[m^3] what the cup holds to its lip, above its floor."""
+        return math.pi * self.radius**2 * (self.height - self.floor)
 
 
 TARGET_FRAMES = {"pancake": "pancakemaker", "glass": "glass"}
 """Scene kind -> the observation frame it offers: its target's top centre, posed each cycle."""
+DEFAULT_LIQUID = {"pancake": "batter", "glass": "water"}
+"""Scene kind -> the liquid it pours unless told otherwise."""
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,7 @@ class SceneConfig:
     """What varies between episodes: the scene kind, the fill, the cup's start position."""
 
     kind: str = "pancake"  # "pancake" | "glass"
-    fill: float = 0.5  # fraction of the cup's height filled with particles
+    fill: float = 0.5  # liquid volume / the cup's capacity
     cup_xy: tuple[float, float] = (0.45, -0.2)  # [m] start position of the cup on the table
     target_xy: tuple[float, float] = (0.55, 0.15)  # [m] maker or glass centre
     maker_radius: float = 0.10
@@ -76,8 +80,8 @@ class SceneConfig:
     glass_radius: float = 0.04
     glass_height: float = 0.12
     cup: CupGeometry = field(default_factory=CupGeometry)
-    liquid: LiquidSpec = field(default_factory=LiquidSpec)
-    seed: int = 0  # jitter of the starting lattice
+    liquid: LiquidSpec | None = None  # None: the scene's DEFAULT_LIQUID
+    seed: int = 0  # the noise of the sensors and of where the liquid leaves the lip
 
     def __post_init__(self) -> None:
         if self.kind not in TARGET_FRAMES:
@@ -85,7 +89,20 @@ class SceneConfig:
                 f"scene kind {self.kind!r}: use {' or '.join(map(repr, TARGET_FRAMES))}"
             )
         if not 0.0 <= self.fill <= 1.0:
-            raise ValueError(f"fill {self.fill} must be in [0, 1] (fraction of the cup height)")
+            raise ValueError(f"fill {self.fill} must be in [0, 1] (liquid volume / capacity)")
+        if self.liquid is None:
+            object.__setattr__(self, "liquid", LIQUIDS[DEFAULT_LIQUID[self.kind]])
+
+    @property
+    def liquid_spec(self) -> LiquidSpec:
+        """The liquid (never None after construction)."""
+        assert self.liquid is not None
+        return self.liquid
+
+    @property
+    def particles(self) -> int:
+        """How many particles the liquid in the cup makes: its volume over a particle's."""
+        return particles_for(self.cup, self.liquid_spec, self.fill)
 
     @property
     def observed_frames(self) -> tuple[str, ...]:
@@ -102,39 +119,18 @@ def random_cup_xy(rng: np.random.Generator) -> tuple[float, float]:
     return float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
 
 
-def lattice_in_cup(cup: CupGeometry, liquid: LiquidSpec, fill: float) -> np.ndarray:
-    """Particle centres [m] in cup coordinates: the first ``round(fill * full)`` points of a
-    lattice that fills the cup layer by layer from the floor (square pitch 2 r + gap, every
-    other layer offset by half a pitch), so that they fill about ``fill`` of its height."""
-    r, pitch = liquid.radius, 2 * liquid.radius + liquid.gap
-    reach = cup.radius - r - liquid.gap
-    points = []
-    layer = 0
-    z = cup.floor + r + liquid.gap
-    while z + r <= cup.height:
-        shift = 0.5 * pitch * (layer % 2)
-        n = int(reach // pitch) + 1
-        ring = [
-            (i * pitch + shift, j * pitch + shift)
-            for i in range(-n, n + 1)
-            for j in range(-n, n + 1)
-        ]
-        ring.sort(key=lambda xy: math.hypot(*xy))  # a partial layer fills from the centre
-        points += [(x, y, z) for x, y in ring if math.hypot(x, y) <= reach]
-        layer += 1
-        z += pitch
-    count = int(round(fill * len(points)))
-    return np.array(points[:count], dtype=float).reshape(-1, 3)
+def particles_for(cup: CupGeometry, liquid: LiquidSpec, fill: float) -> int:
+    """Particles in a cup filled to ``fill`` of its capacity."""
+    return int(round(fill * cup.capacity_m3 / liquid.particle_volume_m3))
 
 
-def full_cup_particles(cup: CupGeometry, liquid: LiquidSpec) -> int:
-    """How many particles a full cup holds: a full cup is the cup's capacity."""
-    return len(lattice_in_cup(cup, liquid, 1.0))
-
-
-def particle_volume_m3(cup: CupGeometry, liquid: LiquidSpec) -> float:
-    """Nominal volume of one particle [m^3]: capacity / particles of a full cup."""
-    return cup.capacity_m3 / full_cup_particles(cup, liquid)
+def pool_positions(n: int, radius: float) -> np.ndarray:
+    """Where the n particles wait [m]: a grid under the table, spaced well apart."""
+    pitch, columns = 3.0 * radius, 40
+    k = np.arange(n)
+    return np.stack(
+        [0.1 + pitch * (k % columns), -0.3 + pitch * (k // columns), np.full(n, -0.3)], axis=1
+    )
 
 
 def attach_cup(arm: PinocchioArm) -> PinocchioArm:
@@ -150,10 +146,11 @@ class BuiltScene:
     config: SceneConfig
     model: mujoco.MjModel
     q0: np.ndarray  # arm start configuration [rad]
-    particle_start: np.ndarray  # (N, 3) world positions at rest in the cup [m]
+    particle_start: np.ndarray  # (N, 3) world positions in the pool [m]
     particle_volume_m3: float
     target_name: str  # "pancakemaker" or "glass": the observation frame of the target
     arm_joint_names: tuple[str, ...] = ()
+    liquid_body: str = "cup-liquid"  # the body that carries the liquid's mass in the cup
 
 
 def _cup_walls(
@@ -201,7 +198,7 @@ def _cup_walls(
 def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltScene:
     """Compile the scene of ``config``; the arm starts holding the cup upright on the table."""
     arm = arm or attach_cup(load_arm("panda"))
-    cup, liquid = config.cup, config.liquid
+    cup, liquid = config.cup, config.liquid_spec
     start = np.array([*config.cup_xy, TABLE_TOP_M + 0.001])
     q0 = place_upright(arm, CUP_FRAME, start, SIDE_GRASP_GUESS)
     arm.update(q0)
@@ -210,6 +207,9 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
     spec = arm_spec("panda")
     spec.option.timestep = 0.001
     spec.option.solver = mujoco.mjtSolver.mjSOL_CG
+    # the pool's particles sleep until poured (tolerance 0: nothing else ever falls asleep)
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
+    spec.option.sleep_tolerance = 0.0
     spec.compiler.degree = False
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 720
@@ -232,6 +232,12 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
     cup_body.gravcomp = 1.0
     cup_body.add_site(name=CUP_FRAME, pos=[0, 0, 0])
     _cup_walls(cup_body, cup, CUP_FRAME, [0.85, 0.85, 0.95, 0.35])
+    # the liquid in the cup: mass, centre and inertia rewritten each step by the plant
+    liquid_body = cup_body.add_body(name="cup-liquid", pos=[0, 0, 0])
+    liquid_body.explicitinertial = True
+    liquid_body.mass = max(liquid.density_kg_m3 * config.fill * cup.capacity_m3, 1e-9)
+    liquid_body.ipos = [0, 0, cup.floor + 0.5 * config.fill * (cup.height - cup.floor)]
+    liquid_body.inertia = [1e-6, 1e-6, 1e-6]
     spec.add_sensor(
         name="wrist-force",
         type=mujoco.mjtSensor.mjSENS_FORCE,
@@ -296,12 +302,11 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
             objname="glass-base",
         )
 
-    rng = np.random.default_rng(config.seed)
-    local = lattice_in_cup(cup, liquid, config.fill)
-    local = local + rng.uniform(-0.2, 0.2, local.shape) * liquid.gap
-    particle_start = local @ cup_rotation.T + cup_origin
+    spec.body("panda_link1").sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER  # the arm's tree
+    particle_start = pool_positions(config.particles, liquid.particle_radius_m)
     for i, position in enumerate(particle_start):
         body = world.add_body(name=f"particle{i}", pos=list(position))
+        body.sleep = mujoco.mjtSleepPolicy.mjSLEEP_INIT
         for axis, name in ((1, 0, 0), "x"), ((0, 1, 0), "y"), ((0, 0, 1), "z"):
             body.add_joint(
                 name=f"particle{i}-{name}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(axis)
@@ -309,11 +314,13 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
         sphere = body.add_geom(
             name=f"particle{i}",
             type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[liquid.radius, 0, 0],
-            mass=liquid.mass,
+            size=[liquid.particle_radius_m, 0, 0],
+            mass=liquid.particle_mass_kg,
             rgba=[0.95, 0.8, 0.35, 1],
         )
         sphere.priority, sphere.condim = 1, 1
+        if liquid.particle_friction > 0:
+            sphere.condim, sphere.friction = 3, [liquid.particle_friction, 0.005, 0.0001]
         sphere.solref = list(STIFF_SOLREF)
     world.add_camera(name="pour", pos=[0.15, 1.05, 0.55], xyaxes=[-1, 0.1, 0, -0.05, -0.45, 1])
     model = spec.compile()
@@ -322,7 +329,7 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
         model=model,
         q0=q0,
         particle_start=particle_start,
-        particle_volume_m3=particle_volume_m3(cup, liquid),
+        particle_volume_m3=liquid.particle_volume_m3,
         target_name=target_name,
         arm_joint_names=tuple(f"panda_joint{i}" for i in range(1, 8)),
     )

@@ -324,13 +324,13 @@ def test_the_ray_executor_runs_the_same_campaign(tmp_path: Path):
 @pytest.mark.slow
 @pytest.mark.parametrize("condition", ["monitored", "monitored-truth"])
 def test_the_monitor_tilts_a_too_shallow_pour_on_until_the_target_is_out(condition):
-    """Phase 2 bound to ~60 deg of tilt, where this liquid does not flow: without the monitor
-    nothing is poured; with it the tilt deepens until liquid flows and the phase ends when
-    the target volume is out of the cup."""
+    """Phase 2 bound to ~54 deg of tilt, short of where a 30 % fill flows (its level surface
+    reaches the lip at 58.5 deg): without the monitor nothing is poured; with it the tilt
+    deepens until liquid flows and the phase ends when the target volume is out of the cup."""
     from cbmc.robots.scene import SceneConfig
     from cbmc.runner.episode import run_episode
 
-    shallow = {"tilt-bottle-down/cup-top-above-bottom": (0.052, 0.056)}
+    shallow = {"tilt-bottle-down/cup-top-above-bottom": (0.062, 0.066)}
     frame = load_motion_frame(POUR).bind(shallow, use_defaults=True)
     config = SceneConfig(fill=0.3, cup_xy=(0.45, -0.15), seed=3)
     plain = run_episode(frame, config, solver="daqp", max_time_s=20.0)
@@ -349,7 +349,7 @@ def test_the_monitor_tilts_a_too_shallow_pour_on_until_the_target_is_out(conditi
         monitors=monitors,
     )
     (monitor,) = made
-    assert monitor.deepened_m > 0.02 and monitor.fired_at_s is not None
+    assert monitor.deepened_m > 0.005 and monitor.fired_at_s is not None
     assert monitored.timeline[1].ended_by.value == "event"
     # it fired on the flow it saw (out + flow x lead >= target) and liquid landed on the maker
     assert monitor.reason == "volume" and monitored.poured_ml > 0.3 * 30.0

@@ -194,7 +194,7 @@ def test_features_command_on_a_recorded_plant_episode(tmp_path):
     (row,) = list(csv.DictReader(out.open()))
     assert row["valid"] == "True" and float(row["poured_ml"]) > 0
     assert float(row["fill"]) == 0.3 and float(row["volume_ml"]) == pytest.approx(
-        0.3 * 848.23, 0.01
+        0.3 * 816.81, 0.01
     )
-    tilt = float(row["tilt-bottle-down/cup-top-above-bottom"])  # e3.z while pouring: tilted
-    assert tilt < 0.03
+    tilt = float(row["tilt-bottle-down/cup-top-above-bottom"])  # e3.z at the deepest tilt
+    assert 0.03 - 0.002 <= tilt <= 0.045 + 0.002  # pour.yaml's phase-2 bounds [0.03, 0.045]

@@ -15,18 +15,9 @@ from cbmc import load_motion_frame, motionframes
 from cbmc.cli import main
 from cbmc.robots import load_arm
 from cbmc.robots.events import detect_offline
-from cbmc.robots.liquid import ParticleState
+from cbmc.robots.liquid import LIQUIDS, ParticleState
 from cbmc.robots.plant import EVENT_OPTIONS, PouringPlant
-from cbmc.robots.scene import (
-    CupGeometry,
-    LiquidSpec,
-    SceneConfig,
-    attach_cup,
-    build_scene,
-    full_cup_particles,
-    lattice_in_cup,
-    particle_volume_m3,
-)
+from cbmc.robots.scene import CupGeometry, SceneConfig, attach_cup, build_scene, particles_for
 from cbmc.runner.episode import run_episode, scene_for_seed
 
 DATA = Path(__file__).parent / "data" / "motionframes"
@@ -54,17 +45,23 @@ def test_mujoco_and_pinocchio_agree_on_frame_poses():
             np.testing.assert_allclose(d.body(body).xmat.reshape(3, 3), rotation, atol=1e-9)
 
 
-def test_liquid_volumes_are_nominal_and_a_full_cup_is_its_capacity():
-    cup, liquid = CupGeometry(), LiquidSpec()
-    full = full_cup_particles(cup, liquid)
-    assert 300 <= full <= 400
-    assert full * particle_volume_m3(cup, liquid) == pytest.approx(cup.capacity_m3)
-    assert cup.capacity_m3 * 1e6 == pytest.approx(848.23, abs=0.01)  # pi 5^2 10.8 ml
-    for fill in (0.2, 0.5, 1.0):
-        points = lattice_in_cup(cup, liquid, fill)
-        assert len(points) == round(fill * full)
-        assert np.all(np.hypot(points[:, 0], points[:, 1]) <= cup.radius - liquid.radius)
-        assert points[:, 2].max() <= max(fill * cup.height, 2 * liquid.radius) + 2.5 * liquid.radius
+def test_a_fill_is_the_liquid_really_in_the_cup_and_a_particle_its_own_volume():
+    cup = CupGeometry()
+    assert cup.capacity_m3 * 1e6 == pytest.approx(816.81, abs=0.01)  # pi 5^2 (10.8 - 0.4) ml
+    for name, liquid in LIQUIDS.items():
+        assert liquid.particle_ml == pytest.approx(4 / 3 * math.pi * 0.56**3), name
+        assert liquid.particle_ml <= 1.0  # 54.75 ml are at least 55 particles
+        for fill in (0.2, 0.5, 1.0):
+            config = SceneConfig(fill=fill, liquid=liquid)
+            plant = PouringPlant(build_scene(config))
+            n = particles_for(cup, liquid, fill)
+            assert plant.n_particles == plant.counts().in_cup == n
+            assert n * liquid.particle_ml == pytest.approx(fill * 816.81, abs=liquid.particle_ml)
+            assert plant.reservoir.mass_kg == pytest.approx(
+                n * liquid.particle_mass_kg, rel=1e-12
+            )
+    assert SceneConfig().liquid_spec.name == "batter"  # the pancake scene's default
+    assert SceneConfig(kind="glass").liquid_spec.name == "water"
 
 
 def test_particles_start_at_rest_in_the_cup_and_the_cup_on_the_table():
@@ -79,16 +76,16 @@ def test_particles_start_at_rest_in_the_cup_and_the_cup_on_the_table():
 
 
 def test_sensors_weigh_the_liquid():
-    """The wrist force grows with the fill by the particles' weight; the glass scene's
-    scale reads the glass's weight."""
+    """The wrist force grows with the fill by the liquid's weight; the glass scene's scale
+    reads the glass's weight."""
     forces = {}
     for fill in (0.2, 0.8):
         plant = PouringPlant(build_scene(SceneConfig(fill=fill)))
         for _ in range(400):
             plant.step(np.zeros(7))
         forces[fill] = (np.linalg.norm(plant.observe().wrist_force), plant.n_particles)
-    extra = (forces[0.8][1] - forces[0.2][1]) * LiquidSpec().mass * 9.81
-    assert forces[0.8][0] - forces[0.2][0] == pytest.approx(extra, rel=0.1)
+    extra = (forces[0.8][1] - forces[0.2][1]) * SceneConfig().liquid_spec.particle_mass_kg * 9.81
+    assert forces[0.8][0] - forces[0.2][0] == pytest.approx(extra, rel=0.02)
     glass = PouringPlant(build_scene(SceneConfig(kind="glass", fill=0.3)))
     for _ in range(300):
         glass.step(np.zeros(7))
@@ -135,16 +132,17 @@ def test_arm_tracks_the_commanded_velocity(recorded):
     """The servos follow the commanded joint velocities: small RMS error; the larger errors
     are the transients right after a phase starts, where the command steps (the controller
     has no acceleration limit; with pour.yaml's gain of 3/s the first command of a phase is
-    up to ~0.9 rad/s on a joint at rest)."""
+    up to ~1.1 rad/s on a joint at rest)."""
     result, log = recorded
     error = np.abs(np.array(log["tracking"])).max(axis=1)
     times = np.array(log["times"])
-    assert np.sqrt(np.mean(error**2)) < 0.05  # [rad/s]
-    assert error.max() < 1.0
+    assert error.max() < 1.5
     after_switch = np.zeros(len(times), dtype=bool)
     for record in result.timeline:
         after_switch |= (times >= record.start_s) & (times < record.start_s + 0.05)
-    assert error[~after_switch].max() < 0.4  # 0.30 measured with the gain of 3/s
+    steady = error[~after_switch]
+    assert np.sqrt(np.mean(steady**2)) < 0.04  # [rad/s]; 0.027 measured
+    assert steady.max() < 0.4  # 0.32 measured with the gain of 3/s
 
 
 def test_online_and_offline_event_detection_agree(recorded):
@@ -187,16 +185,31 @@ def test_same_seed_same_episode():
 def test_particle_states_are_final_once_landed():
     plant = PouringPlant(build_scene(SceneConfig(fill=0.2)))
     classifier = plant.classifier
-    positions = plant.particle_positions().copy()
     rotation, origin = plant.cup_pose()
-    positions[0] = [1.0, 1.0, 0.005]  # on the table, far from the maker: spilled once at rest
+    plant.release_particles([[1.0, 1.0, 0.3]])  # over the table, far from the maker
+    active = np.flatnonzero(classifier.state == ParticleState.IN_FLIGHT)
+    assert len(active) == 1 and plant.counts().in_cup == plant.n_particles - 1
+    resting = np.array([[1.0, 1.0, 0.005]])
     for _ in range(60):
-        classifier.update(positions, np.zeros_like(positions), rotation, origin)
-    assert classifier.state[0] == ParticleState.SPILLED
-    positions[0] = origin + [0, 0, 0.03]  # back inside the cup: still spilled
-    classifier.update(positions, np.zeros_like(positions), rotation, origin)
-    assert classifier.state[0] == ParticleState.SPILLED
+        classifier.update(active, resting, np.zeros((1, 3)), rotation, origin)
+    assert classifier.state[active[0]] == ParticleState.SPILLED
+    inside = origin + rotation @ [0, 0, 0.03]
+    back = classifier.update(active, inside[None], np.zeros((1, 3)), rotation, origin)
+    assert len(back) == 1  # a particle in flight that enters the cup rejoins it ...
     assert classifier.counts().total == plant.n_particles
+
+
+def test_a_particle_that_falls_back_into_the_cup_rejoins_its_liquid():
+    plant = PouringPlant(build_scene(SceneConfig(fill=0.2)))
+    rotation, origin = plant.cup_pose()
+    mass = plant.reservoir.mass_kg
+    plant.release_particles([origin + rotation @ [0.0, 0.0, 0.2]])  # above the cup's mouth
+    assert plant.reservoir.mass_kg < mass
+    for _ in range(400):  # falls 0.2 m into the cup
+        plant.step(np.zeros(7))
+    assert plant.counts().in_cup == plant.n_particles and plant.counts().in_flight == 0
+    assert plant.reservoir.mass_kg == pytest.approx(mass)
+    assert plant.reservoir.in_cup == plant.n_particles
 
 
 def test_run_command_prints_the_result_json(capsys):

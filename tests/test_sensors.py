@@ -17,7 +17,7 @@ from cbmc.learners.sequences import SequenceError, load_sequence, load_sequences
 from cbmc.robots.liquid import GroundTruth
 from cbmc.robots.plant import PouringPlant
 from cbmc.robots.recording import EpisodeRecorder, EpisodeStore
-from cbmc.robots.scene import CupGeometry, LiquidSpec, SceneConfig, build_scene
+from cbmc.robots.scene import CupGeometry, SceneConfig, build_scene
 from cbmc.robots.sensors import (
     ForceTorqueSensor,
     ForceTorqueSpec,
@@ -28,7 +28,7 @@ from cbmc.robots.sensors import (
 from cbmc.runner.episode import record_episode, run_episode
 
 G = 9.81
-PARTICLE_KG = LiquidSpec().mass
+PARTICLE_KG = SceneConfig().liquid_spec.particle_mass_kg  # the pancake scene's batter
 CUP_KG = CupGeometry().mass
 POUR = motionframes.directory() / "pour.yaml"
 # pour.yaml tilted past 90 deg, so that a 20 % fill runs out in a short episode (~10 s)
@@ -146,7 +146,7 @@ def test_wrist_ft_static_force_is_the_weight_of_cup_and_liquid():
         s = plant.sensors()
         vertical.append(_vertical(s))
         raw.append((s.cup_rotation @ (s.wrist_force - plant.ft_sensor.bias[:3]))[2])
-    weight = (CUP_KG + plant.n_particles * PARTICLE_KG) * G
+    weight = (CUP_KG + plant.n_particles * PARTICLE_KG) * G  # the liquid in the cup
     spec = plant.sensor_spec.ft
     # within the noise of the mean and the episode's bias (4 sigma each) ...
     tolerance = 4 * spec.noise_std[2] / math.sqrt(1000) + 4 * spec.bias_std[2] + 0.005
@@ -158,15 +158,13 @@ def test_wrist_ft_static_force_is_the_weight_of_cup_and_liquid():
 
 
 def _move_into_glass(plant, count):
-    """Put the top ``count`` particles of the cup at rest inside the glass."""
+    """Take ``count`` particles' worth of liquid out of the cup and put them at rest inside
+    the glass."""
     cx, cy = plant.scene.config.target_xy
     grid = [(x, y) for x in np.arange(-2, 3) * 0.012 for y in np.arange(-2, 3) * 0.012]
     spots = [(cx + x, cy + y, z) for z in (0.032, 0.046, 0.06) for x, y in grid]
     spots = [p for p in spots if math.hypot(p[0] - cx, p[1] - cy) <= 0.028][:count]
-    moved = np.arange(plant.n_particles - count, plant.n_particles)
-    qpos = plant.data.qpos[plant._particle_qpos].reshape(-1, 3)
-    qpos[moved] = np.array(spots) - plant.scene.particle_start[moved]
-    plant.data.qvel[plant._particle_dof] = 0.0
+    plant.release_particles(np.array(spots))
 
 
 def test_scale_weighs_the_glass_contents_and_the_wrist_feels_them_leave():
@@ -187,12 +185,13 @@ def test_scale_weighs_the_glass_contents_and_the_wrist_feels_them_leave():
             wrist.append(_vertical(plant.sensors()))
     assert plant.ground_truth().counts.poured == moved
     spec = plant.sensor_spec.scale
-    assert np.mean(readings) == pytest.approx(moved * PARTICLE_KG, abs=3 * spec.noise_std_kg)
+    particle_kg = plant.liquid.particle_mass_kg  # the glass scene's water
+    assert np.mean(readings) == pytest.approx(moved * particle_kg, abs=3 * spec.noise_std_kg)
     steps = np.round(np.array(readings) / spec.resolution_kg, 6)
     assert np.all(steps == np.round(steps))  # shown in 0.1 g steps
     assert len(set(readings)) <= 600 // plant.scale_sensor.period + 1  # held between updates
     drop = np.mean(wrist_before) - np.mean(wrist)
-    assert drop == pytest.approx(moved * PARTICLE_KG * G, abs=0.03)  # 20 g = 0.196 N
+    assert drop == pytest.approx(moved * particle_kg * G, abs=0.03)  # 14.7 g = 0.144 N
     assert _plant(fill=0.1, settle_steps=1).sensors().scale_kg is None  # no scale: None
 
 

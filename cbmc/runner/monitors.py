@@ -43,10 +43,10 @@ class _VolumeMonitor:
 
     - **volume**: the volume out of the cup [ml] plus its rate times ``lead_s`` reaches
       ``target_ml`` (fired once, then every cycle: a phase that begins later still sees it).
-    - **under-tilt**: while ``phase`` runs, nothing has left for ``dry_s`` and the cup is at
-      rest (angular speed below ``still_rad_s``), the bounds of the ``tilt_row`` constraint
-      (e3_z = C_T - C_B along z [m]) are lowered by ``deepen_m_s``, so the cup tilts on
-      slowly until liquid flows (0.01 m/s of e3_z is ~5 deg/s near 80 deg).
+    - **under-tilt**: while ``phase`` runs, less than ``flow_ml_s`` has flowed for ``dry_s``
+      and the cup is at rest (angular speed below ``still_rad_s``), the bounds of the
+      ``tilt_row`` constraint (e3_z = C_T - C_B along z [m]) are lowered by ``deepen_m_s``, so
+      the cup tilts on slowly until liquid flows (0.01 m/s of e3_z is ~6 deg/s near 60 deg).
     """
 
     target_ml: float
@@ -57,7 +57,7 @@ class _VolumeMonitor:
     deepen_m_s: float = 0.01
     dry_s: float = 0.3
     still_rad_s: float = 0.05
-    flow_ml_s: float = 1.0  # [ml/s] a rate above this is flow (for the under-tilt rule)
+    flow_ml_s: float = 10.0  # [ml/s] a trickle below this is no flow (the under-tilt rule)
     fired_at_s: float | None = None
     reason: str = ""
     deepened_m: float = 0.0  # how far the tilt row's bounds were lowered [m]

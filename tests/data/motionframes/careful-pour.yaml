@@ -55,7 +55,7 @@ phases:
         bounds: [-0.01, 0.01]
       - name: lip-over-maker-z
         measure: {kind: relative-position, point: cup.top-center, relative-to: pancakemaker.top-center, axis: z}
-        bounds: [0.04, 0.06]
+        bounds: [0.08, 0.1]
       - name: tilted-x
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}
         bounds: [0.1, 0.108]
@@ -64,7 +64,7 @@ phases:
         bounds: [-0.004, 0.004]
       - name: tilted-z
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: z}
-        bounds: [-0.03, -0.01]
+        bounds: [0.015, 0.03]
     end: {timeout: 6}
   - name: tilt-back
     velocity-limits:

@@ -1,0 +1,160 @@
+"""The liquid inside the held container: a level-surface reservoir that flows over the lip.
+
+MuJoCo has no liquid. Inside the container the liquid is its volume at rest below a level
+surface (exact geometry, ``cbmc.robots.level_surface``); where that surface stands above the
+lip it flows over by a weir law, and every ``particle_ml`` that has flowed out leaves as a
+MuJoCo sphere at the lip with the flow's velocity, so that flight, landing, splashing,
+spilling and the scale stay physics. Each element ds of the lip under a local head h passes
+
+    q_inertial = C_d (2/3) sqrt(2 g) h^1.5        (sharp-crested weir, per unit width)
+    q_viscous  = rho g h^3 / (3 mu)               (gravity film of a viscous liquid)
+    q = q_inertial q_viscous / (q_inertial + q_viscous)   (the slower one governs)
+
+so water follows the weir and a batter the film law. The volume in the container is whole
+particles (``in_cup``) less the outflow not yet emitted (``pending_m3``, under one particle):
+the counts of the ground truth stay integers and are conserved exactly, while the mass the
+wrist feels (``mass_kg``, ``com_local``) decreases smoothly. The surface is level to gravity:
+no sloshing under the arm's accelerations (docs/plant.md).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from cbmc.robots.level_surface import LevelSurface, RevolutionProfile
+
+LIP_POINTS = 72
+"""Points along the lip at which the local head and flow are evaluated."""
+RELEASE_TRIES = 4
+"""Lip points tried per particle before the outflow waits for room (a pile at the lip)."""
+
+
+@dataclass(frozen=True)
+class Emission:
+    """One particle leaving over the lip: where [m] and how fast [m/s], in world axes."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+class Reservoir:
+    """The liquid in one container: ``particles`` quanta of ``particle_m3`` each at the start.
+
+    ``step(rotation, origin, twist, dt, release)`` advances the outflow by dt [s] for the
+    container's pose (rotation (3, 3) container -> world, origin (3,) [m]) and twist
+    ([v; omega] of the origin, world axes); ``release(position, velocity)`` places one
+    particle and says whether it fitted (none is placed into another: where liquid already
+    stands at the lip the outflow waits). ``outer_radius_m``: where an emitted particle is
+    placed, its surface clear of the container's outer wall [m]."""
+
+    def __init__(
+        self,
+        profile: RevolutionProfile,
+        floor_m: float,
+        particles: int,
+        particle_m3: float,
+        density_kg_m3: float,
+        viscosity_pa_s: float,
+        discharge_coefficient: float,
+        outer_radius_m: float,
+        particle_radius_m: float,
+        gravity_m_s2: float,
+        rng: np.random.Generator,
+    ) -> None:
+        self.surface = LevelSurface.of(profile)
+        self.floor_m = floor_m  # the inner floor's height in container axes [m]
+        self.in_cup = particles
+        self.pending_m3 = 0.0
+        self.particle_m3 = particle_m3
+        self.density = density_kg_m3
+        self.viscosity = viscosity_pa_s
+        self._weir = discharge_coefficient * (2.0 / 3.0) * math.sqrt(2.0 * gravity_m_s2)
+        self._film = density_kg_m3 * gravity_m_s2 / (3.0 * viscosity_pa_s)
+        self._release_radius = outer_radius_m + particle_radius_m + 0.0005
+        self._rng = rng
+        self._lip_r = profile.lip_radius_m
+        self._lip_z = profile.height_m
+        phi = np.linspace(-math.pi, math.pi, LIP_POINTS, endpoint=False)
+        self._cos_phi, self._sin_phi = np.cos(phi), np.sin(phi)
+        self._ds = 2 * math.pi * self._lip_r / LIP_POINTS
+        self.flow_m3_s = 0.0  # this step's outflow rate
+        self.state = self.surface.state(0.0, self.volume_m3)
+        self._axes = np.array([1.0, 0.0])  # canonical x in container axes (xy)
+
+    @property
+    def volume_m3(self) -> float:
+        """[m^3] the liquid in the container (whole particles less the pending outflow)."""
+        return max(0.0, self.in_cup * self.particle_m3 - self.pending_m3)
+
+    @property
+    def mass_kg(self) -> float:
+        return self.density * self.volume_m3
+
+    def com_local(self) -> np.ndarray:
+        """The liquid's centre of mass [m] in container axes (origin: the outer bottom)."""
+        cx, (ux, uy) = self.state.com_x_m, self._axes
+        return np.array([cx * ux, cx * uy, self.floor_m + self.state.com_z_m])
+
+    def step(
+        self,
+        rotation: np.ndarray,
+        origin: np.ndarray,
+        twist: np.ndarray,
+        dt: float,
+        release: Callable[[np.ndarray, np.ndarray], bool],
+    ) -> list[Emission]:
+        """The particles released this step."""
+        up = rotation[2]  # world z in container axes (row 2 of R is R^T e_z)
+        sin_t = math.hypot(up[0], up[1])
+        theta = math.atan2(sin_t, up[2])
+        if sin_t > 1e-12:
+            self._axes = np.array([up[0] / sin_t, up[1] / sin_t])
+        # heights in the surface's frame are measured from the inner floor
+        self.state = self.surface.state(theta, self.volume_m3)
+        self.flow_m3_s = 0.0
+        if self.state.head_m <= 0.0 or self.in_cup == 0:
+            return []
+        # local head along the lip: canonical lip point (r cos phi, r sin phi, z_lip)
+        heights = self._lip_z * up[2] + self._lip_r * self._cos_phi * sin_t
+        head = np.maximum(self.state.level_m - heights, 0.0)
+        q_in = self._weir * head**1.5
+        q_visc = self._film * head**3
+        q_el = np.where(head > 0, q_in * q_visc / np.maximum(q_in + q_visc, 1e-300), 0.0)
+        flow = float(q_el.sum()) * self._ds
+        # never below the lip within one step (explicit Euler of dV/dt = -q stays stable)
+        excess = self.volume_m3 - self.surface.volume_below_lip_m3(theta)
+        out = min(flow * dt, max(excess, 0.0))
+        self.flow_m3_s = out / dt
+        self.pending_m3 += out
+        emissions: list[Emission] = []
+        if self.pending_m3 < self.particle_m3:
+            return emissions
+        weights = q_el / q_el.sum()
+        speeds = q_el / np.maximum((2.0 / 3.0) * head, 1e-9)  # mean speed over the crest
+        ux, uy = self._axes
+        lip_height = self._lip_z + self.floor_m
+        while self.pending_m3 >= self.particle_m3 and self.in_cup > 0:
+            for _ in range(RELEASE_TRIES):
+                k = int(self._rng.choice(LIP_POINTS, p=weights))
+                # canonical angle phi -> container axes: rotate by the canonical x direction
+                c, s = self._cos_phi[k], self._sin_phi[k]
+                radial = np.array([c * ux - s * uy, c * uy + s * ux, 0.0])
+                lever = rotation @ (self._release_radius * radial + np.array([0, 0, lip_height]))
+                position = origin + lever
+                velocity = twist[:3] + np.cross(twist[3:], lever) + speeds[k] * (rotation @ radial)
+                if release(position, velocity):
+                    break
+            else:
+                break  # no room at the lip this step: the outflow waits
+            emissions.append(Emission(position, velocity))
+            self.pending_m3 -= self.particle_m3
+            self.in_cup -= 1
+        return emissions
+
+    def absorb(self, count: int) -> None:
+        """Particles that fell back into the container rejoin its liquid."""
+        self.in_cup += count
