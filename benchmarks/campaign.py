@@ -1,10 +1,10 @@
 """Benchmark of evaluation campaigns: episodes per minute with 1 and with 2 workers.
 
 Runs the ``learned`` condition (random forest fitted on the shipped table, recording on, as
-``cbmc evaluate`` does) at a fixed fill of 150 particles, first with ``--workers 1`` then
-with ``--workers 2``, in one run, each in a fresh temporary folder. Prints one JSON object
-with episodes/min per worker count and the projected wall time of 200 episodes (target:
-within 15 minutes on 2 cores).
+``cbmc evaluate`` does) at a fixed fill (``--fill``, default half full), first with
+``--workers 1`` then with ``--workers 2``, in one run, each in a fresh temporary folder.
+Prints one JSON object with episodes/min per worker count and the projected wall time of
+200 episodes (target: within 15 minutes on 2 cores).
 
     python benchmarks/campaign.py --json [--episodes 4]
 """
@@ -17,7 +17,6 @@ import tempfile
 import time
 from pathlib import Path
 
-from cbmc.robots.scene import SceneConfig, full_cup_particles
 from cbmc.runner.evaluation.campaign import Campaign
 from cbmc.runner.evaluation.evaluate import default_frame, default_table, train
 
@@ -25,11 +24,11 @@ from cbmc.runner.evaluation.evaluate import default_frame, default_table, train
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=4, help="episodes per worker count")
-    parser.add_argument("--particles", type=int, default=150)
+    parser.add_argument("--fill", type=float, default=0.5, help="liquid volume / capacity")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
-    fill = args.particles / full_cup_particles(SceneConfig().cup, SceneConfig().liquid)
-    results: dict[str, object] = {"particles": args.particles, "fill": round(fill, 4)}
+    fill = args.fill
+    results: dict[str, object] = {"fill": fill}
     with tempfile.TemporaryDirectory() as tmp:
         model = Path(tmp) / "rf.joblib"
         train("rf", default_table(), model)

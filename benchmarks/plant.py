@@ -8,7 +8,7 @@ same motion and contacts and the ratio isolates what control costs (a constant c
 pour nothing and step faster). Both run in this process, ``--rounds`` times each; the fastest
 run of each counts. Prints one JSON object.
 
-    python benchmarks/plant.py --json --particles 150 [--solver daqp]
+    python benchmarks/plant.py --json --fill 0.5 [--solver daqp]
 """
 
 from __future__ import annotations
@@ -21,22 +21,20 @@ import numpy as np
 
 from cbmc import load_motion_frame, motionframes
 from cbmc.robots.plant import PouringPlant
-from cbmc.robots.scene import SceneConfig, build_scene, full_cup_particles
+from cbmc.robots.scene import SceneConfig, build_scene
 from cbmc.runner.episode import run_episode
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--particles", type=int, default=150)
+    parser.add_argument("--fill", type=float, default=0.5, help="liquid volume / capacity")
     parser.add_argument("--seconds", type=float, default=12.0, help="simulated time")
     parser.add_argument("--solver", default="osqp")
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
 
-    base = SceneConfig()
-    fill = min(1.0, args.particles / full_cup_particles(base.cup, base.liquid))
-    config = SceneConfig(fill=fill, cup_xy=(0.45, -0.2))
+    config = SceneConfig(fill=args.fill, cup_xy=(0.45, -0.2))
     frame = load_motion_frame(motionframes.directory() / "pour.yaml").bind({}, use_defaults=True)
 
     # the fastest of --rounds runs of each: the least disturbed by other work on the machine
@@ -64,6 +62,7 @@ def main() -> None:
     print(
         json.dumps(
             {
+                "fill": args.fill,
                 "particles": result.particles.total,
                 "solver": args.solver,
                 "steps": steps,

@@ -162,14 +162,15 @@ class LevelSurface:
         i = min(int(pos), len(self.thetas) - 2)
         w = pos - i
         out = []
-        for k in (i, i + 1):
+        for k in (i, i + 1):  # one search per row, three interpolations on it
             vols = self.volumes[k]
-            level = float(np.interp(volume_m3, vols, self.levels[k]))
+            j = min(max(int(np.searchsorted(vols, volume_m3)), 1), LEVELS - 1)
+            v0, v1 = vols[j - 1], vols[j]
+            f = min(max((volume_m3 - v0) / (v1 - v0), 0.0), 1.0) if v1 > v0 else 0.0
             out.append(
-                (
-                    level,
-                    float(np.interp(volume_m3, vols, self.com_x[k])),
-                    float(np.interp(volume_m3, vols, self.com_z[k])),
+                tuple(
+                    float(row[k, j - 1] + f * (row[k, j] - row[k, j - 1]))
+                    for row in (self.levels, self.com_x, self.com_z)
                 )
             )
         level, cx, cz = ((1 - w) * a + w * b for a, b in zip(out[0], out[1], strict=True))

@@ -169,7 +169,7 @@ class PouringPlant:
             liquid.density_kg_m3,
             liquid.viscosity_pa_s,
             liquid.discharge_coefficient,
-            self._cup_outer_radius,
+            cfg.cup.outer_reach_m,
             liquid.particle_radius_m,
             self.gravity_m_s2,
             np.random.default_rng([cfg.seed, 1]),
@@ -384,13 +384,20 @@ class PouringPlant:
         self._set_liquid_mass()
 
     def _release_if_room(self, position: np.ndarray, velocity: np.ndarray) -> bool:
-        """Release a particle at ``position`` [m] unless it would overlap one already out of
-        the cup; whether it was released."""
+        """Release a particle at ``position`` [m] unless liquid already stands there: a
+        particle at rest (a pile at the lip) within a diameter, or any within 0.8 of one (the
+        stream's own particles may touch by as much as a stiff contact presses, ~2 mm: they
+        move apart). Whether it was released."""
         out = np.flatnonzero(self.classifier.state != ParticleState.IN_CUP)
         if len(out):
             gap = self.particle_positions()[out] - position
-            if np.einsum("ij,ij->i", gap, gap).min() < self._min_gap2:
-                return False
+            near = np.einsum("ij,ij->i", gap, gap) < self._min_gap2
+            if near.any():
+                close = near & (np.einsum("ij,ij->i", gap, gap) < 0.64 * self._min_gap2)
+                speed = self.particle_velocities()[out[near]]
+                slow = np.einsum("ij,ij->i", speed, speed) < _STREAM_SPEED2
+                if close.any() or slow.any():
+                    return False
         self._release(position, velocity)
         return True
 
@@ -457,6 +464,7 @@ class PouringPlant:
 
 
 _SITE = mujoco.mjtObj.mjOBJ_SITE
+_STREAM_SPEED2 = 0.03**2  # [m^2/s^2] slower: liquid standing (the classifier's rest speed)
 
 
 def _as_slice(indices: list[int]) -> slice | np.ndarray:

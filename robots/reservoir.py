@@ -133,19 +133,20 @@ class Reservoir:
         emissions: list[Emission] = []
         if self.pending_m3 < self.particle_m3:
             return emissions
-        weights = q_el / q_el.sum()
+        cumulative = np.cumsum(q_el)
+        cumulative /= cumulative[-1]
         speeds = q_el / np.maximum((2.0 / 3.0) * head, 1e-9)  # mean speed over the crest
         ux, uy = self._axes
         lip_height = self._lip_z + self.floor_m
         while self.pending_m3 >= self.particle_m3 and self.in_cup > 0:
             for _ in range(RELEASE_TRIES):
-                k = int(self._rng.choice(LIP_POINTS, p=weights))
+                k = min(int(np.searchsorted(cumulative, self._rng.random())), LIP_POINTS - 1)
                 # canonical angle phi -> container axes: rotate by the canonical x direction
                 c, s = self._cos_phi[k], self._sin_phi[k]
                 radial = np.array([c * ux - s * uy, c * uy + s * ux, 0.0])
                 lever = rotation @ (self._release_radius * radial + np.array([0, 0, lip_height]))
                 position = origin + lever
-                velocity = twist[:3] + np.cross(twist[3:], lever) + speeds[k] * (rotation @ radial)
+                velocity = twist[:3] + _cross(twist[3:], lever) + speeds[k] * (rotation @ radial)
                 if release(position, velocity):
                     break
             else:
@@ -158,3 +159,10 @@ class Reservoir:
     def absorb(self, count: int) -> None:
         """Particles that fell back into the container rejoin its liquid."""
         self.in_cup += count
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ~50 us per call)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )

@@ -56,6 +56,16 @@ class CupGeometry:
         return RevolutionProfile.cylinder(self.radius, self.height - self.floor)
 
     @property
+    def wall_half_width_m(self) -> float:
+        """Half the width of one wall box: the boxes overlap by 1 mm at the corners."""
+        return (self.radius + self.wall) * math.tan(math.pi / self.walls) + 0.001
+
+    @property
+    def outer_reach_m(self) -> float:
+        """[m] how far from the axis the walls reach (a box's outer corner)."""
+        return math.hypot(self.radius + self.wall, self.wall_half_width_m)
+
+    @property
     def capacity_m3(self) -> float:
         """[m^3] what the cup holds to its lip, above its floor."""
         return math.pi * self.radius**2 * (self.height - self.floor)
@@ -173,7 +183,7 @@ def _cup_walls(
         conaffinity=contype,
     )
     geoms = [floor]
-    half_width = (cup.radius + cup.wall) * math.tan(math.pi / cup.walls) + 0.001
+    half_width = cup.wall_half_width_m
     for k in range(cup.walls):
         angle = 2 * math.pi * k / cup.walls
         radius = cup.radius + cup.wall / 2

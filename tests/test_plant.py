@@ -57,9 +57,7 @@ def test_a_fill_is_the_liquid_really_in_the_cup_and_a_particle_its_own_volume():
             n = particles_for(cup, liquid, fill)
             assert plant.n_particles == plant.counts().in_cup == n
             assert n * liquid.particle_ml == pytest.approx(fill * 816.81, abs=liquid.particle_ml)
-            assert plant.reservoir.mass_kg == pytest.approx(
-                n * liquid.particle_mass_kg, rel=1e-12
-            )
+            assert plant.reservoir.mass_kg == pytest.approx(n * liquid.particle_mass_kg, rel=1e-12)
     assert SceneConfig().liquid_spec.name == "batter"  # the pancake scene's default
     assert SceneConfig(kind="glass").liquid_spec.name == "water"
 
