@@ -8,13 +8,16 @@ delay), a noisy impression of how much has left, and whether the cup is on the t
 knows nothing of learners; what it pours or spills comes from the physics.
 
 Its plan: lift, carry the cup along a wavy path to its personal spot above and behind the
-maker, tilt at its personal rate until it perceives liquid leaving, hold (tilting a little
+maker, tilt at its personal rate, slowing down a little before the tilt at which it expects
+the liquid (a person sees how full the cup is: the level surface's onset for that fill,
+misjudged by a few degrees), until it perceives liquid leaving, hold (tilting a little
 further if the flow stops) until it believes about 54.75 ml have left, tilt back, carry the
 cup back and set it down.
 """
 
 from __future__ import annotations
 
+import bisect
 import enum
 import math
 from dataclasses import dataclass
@@ -24,6 +27,9 @@ import numpy as np
 from cbmc.robots.pouring_task import TARGET_ML
 
 TILT_BACK_RAD_S = 2.5  # people jerk the cup back once enough has come out
+SLOW_BEFORE_RAD = math.radians(12.0)  # how far before the expected onset they slow down
+ONSET_MISJUDGED_RAD = math.radians(4.0)  # the spread of where they expect it (1 sigma)
+TRICKLE_ML_S = 10.0  # a flow they see slower than this [ml/s] makes them tilt on
 
 
 @dataclass(frozen=True)
@@ -101,7 +107,10 @@ class NaiveDemonstrator:
         particle_ml: float,
         rng: np.random.Generator,
         dt: float = 0.001,
+        onset_rad: float = math.radians(70.0),
     ) -> None:
+        """``onset_rad``: the tilt at which the liquid's level surface reaches the lip, what
+        the person judges (with ``ONSET_MISJUDGED_RAD``) from the fill they see."""
         self.style = style.trial(rng)
         self.rng = rng
         self.dt = dt
@@ -117,10 +126,9 @@ class NaiveDemonstrator:
         self._left_seen_at: float | None = None  # when leaving was first noticed
         self._left_history: list[tuple[float, int]] = []
         self._seen = 0  # particles noticed leaving so far
-        self._seen_before = 0
         self._flow_window: list[tuple[float, int]] = []
-        self._last_outflow_s = 0.0
         self._phase = rng.uniform(0, 2 * math.pi, 3)
+        self.expected_onset_rad = onset_rad + ONSET_MISJUDGED_RAD * float(rng.normal())
         self.believed_ml = 0.0
 
     @property
@@ -160,18 +168,15 @@ class NaiveDemonstrator:
                 self._next(Step.TILT)
             self.position = self.position + wobble * self.dt * 5.0
         elif self.step is Step.TILT:
-            # quick to about 70 degrees, then carefully: people slow down where they expect
-            # the liquid to come
-            rate = s.tilt_rate_rad_s if self.angle < math.radians(70) else 0.25 * s.tilt_rate_rad_s
+            # quick until a little before where they expect the liquid, then carefully
+            careful = self.angle >= self.expected_onset_rad - SLOW_BEFORE_RAD
+            rate = 0.25 * s.tilt_rate_rad_s if careful else s.tilt_rate_rad_s
             self.angle = min(self.angle + rate * self.dt, math.radians(150))
             if seen > 0:
                 self._next(Step.HOLD)
-                self._last_outflow_s = p.time_s
         elif self.step is Step.HOLD:
-            if seen > self._seen_before:
-                self._last_outflow_s = p.time_s
-            self._seen_before = seen
-            if p.time_s - self._last_outflow_s > 0.6:  # the flow stopped: tilt a little more
+            trickle = self._seen_rate_ml_s(p.time_s, seen, 1.0) < TRICKLE_ML_S
+            if trickle and self._t_step > 1.0:  # the flow stopped or trickles: tilt a little more
                 self.angle = min(self.angle + 0.3 * s.tilt_rate_rad_s * self.dt, math.radians(150))
             if self.believed_ml + self._expected_more_ml(p.time_s, seen) >= self.goal_ml:
                 self._next(Step.TILT_BACK)
@@ -189,16 +194,21 @@ class NaiveDemonstrator:
         return self.position.copy(), self.axis
 
     def _expected_more_ml(self, now_s: float, seen: int) -> float:
-        """What the person expects still to come out while reacting and tilting back: the
-        flow they see (over the last 0.2 s) times their reaction time plus ~0.5 s."""
+        """What the person expects still to come out while they react: the flow they see
+        (over the last 0.2 s) times their reaction time."""
+        return self._seen_rate_ml_s(now_s, seen, 0.2) * self.style.reaction_s
+
+    def _seen_rate_ml_s(self, now_s: float, seen: int, window_s: float) -> float:
+        """The flow the person sees [ml/s], over the last ``window_s`` (their impression:
+        with their volume bias)."""
         self._flow_window.append((now_s, seen))
-        while self._flow_window and self._flow_window[0][0] < now_s - 0.2:
+        while self._flow_window and self._flow_window[0][0] < now_s - 1.0:
             self._flow_window.pop(0)
-        (t0, n0), (t1, n1) = self._flow_window[0], self._flow_window[-1]
+        first = bisect.bisect_left(self._flow_window, now_s - window_s, key=lambda x: x[0])
+        (t0, n0), (t1, n1) = self._flow_window[first], self._flow_window[-1]
         if t1 <= t0:
             return 0.0
-        rate_ml_s = (n1 - n0) / (t1 - t0) * self.particle_ml * (1.0 + self.style.volume_bias)
-        return rate_ml_s * (self.style.reaction_s + 0.5)
+        return (n1 - n0) / (t1 - t0) * self.particle_ml * (1.0 + self.style.volume_bias)
 
     def _next(self, step: Step) -> None:
         self.step = step

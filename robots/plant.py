@@ -130,7 +130,7 @@ class PouringPlant:
                 cfg.target_xy,
                 cfg.maker_radius,
                 top - 0.005,
-                top + 12 * self.liquid.particle_radius_m,  # a pile of batter stands high
+                top + 0.1,  # whatever rests above the maker (a pile of batter stands high)
             )
         else:
             self._target_region = TargetRegion(

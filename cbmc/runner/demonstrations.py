@@ -11,6 +11,7 @@ not learn.) Runner layer: brings cbmc and robots together.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -26,6 +27,7 @@ from cbmc.controller import ControllerStatus, Observation, PhaseController
 from cbmc.kinematics import Pose
 from cbmc.robots.arm import load_arm
 from cbmc.robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception
+from cbmc.robots.level_surface import LevelSurface
 from cbmc.robots.plant import PouringPlant
 from cbmc.robots.recording import EpisodeRecorder, EpisodeStore
 from cbmc.robots.scene import SceneConfig, attach_cup, build_scene, random_cup_xy
@@ -123,8 +125,15 @@ def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> di
     controller = tracking_controller(arm, config.cup.height)
     _, start = plant.cup_pose()
     maker = plant.target_pose()[1]
+    onset = LevelSurface.of(config.cup.profile()).onset_deg(plant.reservoir.volume_m3)
     person = NaiveDemonstrator(
-        PARTICIPANTS[spec.participant], start, maker, plant.particle_volume_m3 * 1e6, rng, plant.dt
+        PARTICIPANTS[spec.participant],
+        start,
+        maker,
+        plant.particle_volume_m3 * 1e6,
+        rng,
+        plant.dt,
+        onset_rad=math.radians(onset),
     )
     frames = {plant.scene.target_name: Pose(*plant.target_pose())}
     recorder = EpisodeRecorder(particle_rate_hz=20.0)
