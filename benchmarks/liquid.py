@@ -35,7 +35,7 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--liquid", choices=sorted(LIQUIDS), default=None)
     parser.add_argument("--rate-deg-s", type=float, default=5.0)
-    parser.add_argument("--past-onset-deg", type=float, default=12.0)
+    parser.add_argument("--past-onset-deg", type=float, default=20.0)
     args = parser.parse_args()
     liquid = LIQUIDS[args.liquid] if args.liquid else None
     base = SceneConfig(liquid=liquid)

@@ -100,7 +100,7 @@ class SensorSequence:
 
 @dataclass(frozen=True)
 class TruthSequence:
-    """The particle bookkeeping on the same grid, for evaluation only (nominal volumes)."""
+    """The particle bookkeeping on the same grid, for evaluation only (``particle_ml`` each)."""
 
     time_s: np.ndarray  # (T,) [s]
     out_of_cup_ml: np.ndarray  # (T,) [ml] poured + spilled + in flight

@@ -124,12 +124,11 @@ class PouringMonitor(_VolumeMonitor):
     ``density_kg_m3``: the liquid's (what the robot knows of what it pours);
     ``gravity_m_s2``: the plant's; ``filter_s``: the moving average of the mass estimate;
     ``settle_s``, ``baseline_s``: the full mass is the mean over ``baseline_s`` after the
-    first ``settle_s`` of the episode (the liquid settles in the cup first: falling
-    particles weigh nothing).
+    first ``settle_s`` of the episode (the arm's servos take up the load first).
     0.05 s of ``lead_s`` was chosen for the particle count on contexts of seed 99."""
 
     flow_ml_s: float = 50.0  # the estimate's noise over 0.1 s reads as up to ~+-30 ml/s
-    density_kg_m3: float = 420.0
+    density_kg_m3: float = 1000.0  # make_monitor passes the plant's liquid's
     gravity_m_s2: float = 9.81
     filter_s: float = 0.1
     settle_s: float = 0.3
