@@ -68,7 +68,7 @@ class CupGeometry:
     @property
     def capacity_m3(self) -> float:
         """[m^3] what the cup holds to its lip, above its floor."""
-        return math.pi * self.radius**2 * (self.height - self.floor)
+        return self.profile().capacity_m3
 
 
 TARGET_FRAMES = {"pancake": "pancakemaker", "glass": "glass"}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import csv
 import importlib.resources
 import os
 import re
@@ -189,7 +190,11 @@ def test_installed_wheel_trains_on_its_own_table_from_another_folder(wheel, tmp_
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.splitlines()[0].startswith(str(site))
-    assert "fitted on 209 demonstrations" in done.stdout
+    with open(site / "cbmc" / "data" / "demos.csv", newline="") as f:  # the installed table
+        usable = [
+            r for r in csv.DictReader(f) if r["valid"] == "True" and float(r["spilled_ml"]) == 0
+        ]
+    assert f"fitted on {len(usable)} demonstrations" in done.stdout
     assert (elsewhere / "rf.joblib").stat().st_size > 0
 
 
