@@ -71,7 +71,6 @@ class Reservoir:
         self.pending_m3 = 0.0
         self.particle_m3 = particle_m3
         self.density = density_kg_m3
-        self.viscosity = viscosity_pa_s
         self._weir = discharge_coefficient * (2.0 / 3.0) * math.sqrt(2.0 * gravity_m_s2)
         self._film = density_kg_m3 * gravity_m_s2 / (3.0 * viscosity_pa_s)
         self._release_radius = outer_radius_m + particle_radius_m + 0.0005
