@@ -59,7 +59,8 @@ LIQUIDS = {
     "water": LiquidSpec("water", density_kg_m3=998.0, viscosity_pa_s=1.0e-3),
     "batter": LiquidSpec("batter", density_kg_m3=1050.0, viscosity_pa_s=1.0, particle_friction=0.3),
 }
-"""The named liquids (``--liquid``): water, and a pancake batter (paper 002's liquid; a
+"""The named liquids (``SceneConfig(liquid=LIQUIDS[name])``, ``benchmarks/liquid.py
+--liquid``): water, and a pancake batter (paper 002's liquid; a
 typical batter is 1-10 Pa s)."""
 
 

@@ -391,9 +391,10 @@ class PouringPlant:
         out = np.flatnonzero(self.classifier.state != ParticleState.IN_CUP)
         if len(out):
             gap = self.particle_positions()[out] - position
-            near = np.einsum("ij,ij->i", gap, gap) < self._min_gap2
+            distance2 = np.einsum("ij,ij->i", gap, gap)
+            near = distance2 < self._min_gap2
             if near.any():
-                close = near & (np.einsum("ij,ij->i", gap, gap) < 0.64 * self._min_gap2)
+                close = distance2 < 0.64 * self._min_gap2
                 speed = self.particle_velocities()[out[near]]
                 slow = np.einsum("ij,ij->i", speed, speed) < _STREAM_SPEED2
                 if close.any() or slow.any():
