@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from cbmc import load_motion_frame, motionframes
+from cbmc.qp import DEFAULT_SOLVER
 from cbmc.robots.plant import PouringPlant
 from cbmc.robots.scene import SceneConfig, build_scene
 from cbmc.runner.episode import run_episode
@@ -30,7 +31,7 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--fill", type=float, default=0.5, help="liquid volume / capacity")
     parser.add_argument("--seconds", type=float, default=12.0, help="simulated time")
-    parser.add_argument("--solver", default="osqp")
+    parser.add_argument("--solver", default=DEFAULT_SOLVER)
     parser.add_argument("--rounds", type=int, default=2)
     args = parser.parse_args()
 

@@ -11,6 +11,7 @@ from typing import NoReturn
 from cbmc import arguments
 from cbmc.errors import CbmcError
 from cbmc.learners.registry import CAMPAIGN_LEARNERS, LEARNERS
+from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.runner.evaluation.campaign import CONDITIONS
 
 
@@ -269,7 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
         "kinematic",
         help="run the phases of pour.yaml on the kinematic Panda (no physics, no liquid)",
     )
-    kinematic.add_argument("--solver", default="osqp", help="QP backend (see `cbmc solvers`)")
+    kinematic.add_argument(
+        "--solver", default=DEFAULT_SOLVER, help="QP backend (see `cbmc solvers`)"
+    )
     kinematic.add_argument(
         "--seed", type=arguments.seed, default=0, help="seed of the maker position"
     )
@@ -302,7 +305,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=arguments.existing_file,
         help="JSON/YAML file of parameter bounds (else the defaults)",
     )
-    run.add_argument("--solver", default="osqp")
+    run.add_argument("--solver", default=DEFAULT_SOLVER)
     run.add_argument("--max-time", type=arguments.duration_s, default=60.0, help="time limit [s]")
     run.add_argument(
         "--video", type=arguments.output_file, help="write a headless MP4 of the episode"
@@ -320,7 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--fill", type=arguments.fraction, default=0.5)
     view.add_argument("--seed", type=arguments.seed, default=0)
     view.add_argument("--scene", choices=SCENES, default="pancake")
-    view.add_argument("--solver", default="osqp")
+    view.add_argument("--solver", default=DEFAULT_SOLVER)
     view.set_defaults(run=_view)
     demos = commands.add_parser("demos", help="demonstrations: generate, feature tables")
     demo_commands = demos.add_subparsers(dest="demos_command", required=True)

@@ -2,7 +2,7 @@
 
 Typical use, in your own loop::
 
-    controller = PhaseController(model, constraints, limits, solver="osqp")
+    controller = PhaseController(model, constraints, limits)   # DAQP by default
     while running:
         c_dot, status = controller.compute(Observation(q, {"maker": maker_pose}))
         send(c_dot)   # zero (a safe stop) whenever status is not OK
@@ -30,10 +30,12 @@ from typing import Any
 
 import numpy as np
 
+from cbmc import cycle_kernels
 from cbmc.constraints import TaskConstraint, VelocityLimits, check_bounds
 from cbmc.errors import ConfigurationError
+from cbmc.fused_rows import FusedRows
 from cbmc.kinematics import KinematicModel, KinematicState, Pose
-from cbmc.qp.backends import QPBackend, SolveOutcome, make_backend
+from cbmc.qp.backends import DEFAULT_SOLVER, QPBackend, SolveOutcome, make_backend
 from cbmc.qp.slack_qp import INF, SlackQP
 from cbmc.task_stack import TaskStack
 
@@ -133,13 +135,19 @@ class PhaseController:
     model: the driven kinematic model (``cbmc.kinematics.KinematicModel``).
     constraints: the phase's task constraints (p rows in total).
     limits: the phase's velocity limits on a frame (hard rows), or None.
-    solver: QP backend name (``osqp``, ``daqp``, ``proxqp``, ``qpsolvers:<name>``).
+    solver: QP backend name (``daqp``, the default; ``osqp``, ``proxqp``,
+        ``qpsolvers:<name>``).
     fallback: backend that solves a cycle the main solver did not (e.g. OSQP at its
-        iteration limit), or None for a zero command instead. DAQP by default: an exact
-        active-set method, ~5 us on a phase of this size.
+        iteration limit), or None for a zero command instead. DAQP by default (an exact
+        active-set method, ~5 us on a phase of this size); none when it is the solver.
     dt: control period [s]; joint position limits are kept for one period ahead.
     mu: controllable weight of eq. 19.
     solver_options, fallback_options: passed to the backends (e.g. OSQP settings).
+    fused: evaluate the task rows, bounds and guard in one compiled pass (``FusedRows``,
+        ``cycle_kernels``) when every row is a world component of points on one model
+        frame (paper 002's rows are); False (or rows of another kind) keeps the per-row
+        NumPy path, which gives the same command (to ~1e-15) and is easier to step through.
+        ``fused_rows`` is the plan in use, or None.
     """
 
     def __init__(
@@ -147,13 +155,14 @@ class PhaseController:
         model: KinematicModel,
         constraints: Sequence[TaskConstraint],
         limits: VelocityLimits | None = None,
-        solver: str = "osqp",
+        solver: str = DEFAULT_SOLVER,
         fallback: str | None = "daqp",
         dt: float = 0.001,
         mu: float = DEFAULT_MU,
         solver_options: Mapping[str, Any] | None = None,
         fallback_options: Mapping[str, Any] | None = None,
         name: str = "",
+        fused: bool = True,
     ) -> None:
         if not isinstance(model, KinematicModel):
             missing = [name for name in _PROTOCOL if not hasattr(model, name)]
@@ -177,10 +186,14 @@ class PhaseController:
         p = self._stack.size
         self._check_frames(model)
 
-        self._g_lower = _finite(np.concatenate([c.lower_array for c in self.constraints]))
-        self._g_upper = _finite(np.concatenate([c.upper_array for c in self.constraints]))
-        gain = np.concatenate([np.full(c.dim, c.gain) for c in self.constraints])
+        # rows g_l, g_u, gain k (1/s), e: the task rows' numbers, one array for the kernel
+        self._task = np.empty((4, p))
+        self._g_lower, self._g_upper, gain, self._e = self._task
+        self._g_lower[:] = _finite(np.concatenate([c.lower_array for c in self.constraints]))
+        self._g_upper[:] = _finite(np.concatenate([c.upper_array for c in self.constraints]))
+        gain[:] = np.concatenate([np.full(c.dim, c.gain) for c in self.constraints])
         self._gain = None if np.all(gain == 1.0) else gain  # None: the paper's 1/s
+        self._e[:] = 0.0
         task_weights = np.concatenate([np.full(c.dim, c.weight) for c in self.constraints])
         weights = np.concatenate([np.full(m, self.mu), task_weights + self.mu])  # eq. 19
 
@@ -203,15 +216,32 @@ class PhaseController:
         self._q_limits = model.position_limits
         if self._q_limits is not None and model.nq != m:
             raise ConfigurationError("position limits need nq == nv (1-dof joints)")
+        # rows q_min/dt, q_max/dt, v_min, v_max [rad/s]; inv_dt 0: no position limits
+        self._box_limits = np.zeros((4, m))
+        self._box_limits[2], self._box_limits[3] = self._v_lo, self._v_hi
+        self._inv_dt = 0.0
+        self._q_min_rate, self._q_max_rate = self._box_limits[0], self._box_limits[1]
         if self._q_limits is None:
             self.qp.box_lower[:], self.qp.box_upper[:] = self._v_lo, self._v_hi
         else:
             self._inv_dt = 1.0 / self.dt
-            self._q_min_rate = np.asarray(self._q_limits[0], dtype=float) * self._inv_dt
-            self._q_max_rate = np.asarray(self._q_limits[1], dtype=float) * self._inv_dt
+            self._q_min_rate[:] = np.asarray(self._q_limits[0], dtype=float) * self._inv_dt
+            self._q_max_rate[:] = np.asarray(self._q_limits[1], dtype=float) * self._inv_dt
 
         self._state = KinematicState(model)
-        self._e = np.zeros(p)
+        self.fused_rows: FusedRows | None = None
+        if fused:
+            self.fused_rows = FusedRows.build([c.task for c in self.constraints], model)
+        self._hard_index_array = np.asarray(hard_rows, dtype=np.int64)
+        # the hard rows' Jacobian is the rows' own frame's unless the limits name another
+        self._limits_frame = (
+            limits.frame
+            if limits is not None
+            and hard_rows.size
+            and self.fused_rows is not None
+            and limits.frame != self.fused_rows.frame
+            else ""
+        )
         self._zero = np.zeros(m)
         self._zero.flags.writeable = False
         self.backend: QPBackend = make_backend(solver, self.qp, **dict(solver_options or {}))
@@ -482,7 +512,9 @@ class PhaseController:
             return self._stop(ControllerStatus.INVALID_OBSERVATION, f"{type(exc).__name__}: {exc}")
 
     def _compute(self, observation: Observation) -> tuple[np.ndarray, ControllerStatus]:
-        q = np.asarray(observation.q, dtype=float)
+        q = observation.q
+        if type(q) is not np.ndarray or q.dtype != np.float64:
+            q = np.asarray(q, dtype=float)
         if q.shape != (self.model.nq,):
             return self._stop(
                 ControllerStatus.INVALID_OBSERVATION,
@@ -490,33 +522,43 @@ class PhaseController:
             )
         if not _all_finite(q):
             return self._stop(ControllerStatus.INVALID_OBSERVATION, "q contains NaN or inf")
-        frames = observation.frames
-        for frame in self.world_frames:
-            pose = frames.get(frame)
-            if pose is None:
+        qp = self.qp
+        fused = self.fused_rows
+        if fused is None:
+            stop = self._fill_per_row(q, observation.frames)
+            if stop is not None:
+                return self._stop(ControllerStatus.INVALID_OBSERVATION, stop)
+        else:
+            missing = fused.copy_world(observation.frames)
+            if missing is not None:
                 return self._stop(
-                    ControllerStatus.INVALID_OBSERVATION, f"observation lacks frame {frame!r}"
+                    ControllerStatus.INVALID_OBSERVATION, f"observation lacks frame {missing!r}"
                 )
-            if not (_all_finite(pose[0].ravel()) and _all_finite(pose[1])):
+            model = self.model
+            model.update(q)
+            rotation, origin = model.frame_pose(fused.frame)
+            jacobian = model.frame_jacobian(fused.frame)
+            limits = self._limits_jacobian() if self._limits_frame else jacobian
+            code = cycle_kernels.fused_rows(
+                q,
+                rotation,
+                origin,
+                jacobian,
+                limits,
+                fused.world,
+                fused.plan,
+                self._hard_index_array,
+                self._task,
+                self._box_limits,
+                self._inv_dt,
+                qp.A,
+                qp.bounds,
+            )
+            if code:
                 return self._stop(
                     ControllerStatus.INVALID_OBSERVATION,
-                    f"pose of frame {frame!r} contains NaN or inf",
+                    f"pose of frame {fused.world_frames[code - 1]!r} contains NaN or inf",
                 )
-
-        qp, state = self.qp, self._state
-        state.set(q, frames)
-        e = self._e
-        self._stack.evaluate(state, e, qp.J)
-        # eqs. 17-18: l_A = g_l - e, u_A = g_u - e (times the gain, 1/s in the paper)
-        np.subtract(self._g_lower, e, out=qp.task_lower)
-        np.subtract(self._g_upper, e, out=qp.task_upper)
-        if self._gain is not None:
-            qp.task_lower *= self._gain
-            qp.task_upper *= self._gain
-        if qp.k:
-            qp.G[:] = state.jacobian(self.limits.frame)[self._hard_rows]
-        if self._q_limits is not None:
-            self._update_box(q)
 
         s, outcome = self.backend.solve()
         if outcome is not SolveOutcome.SOLVED and self.fallback is not None:
@@ -530,12 +572,44 @@ class PhaseController:
             )
             failed = self.fallback if self.fallback is not None else self.backend
             return self._stop(status, failed.message)
-        c_dot = self._make_safe(s[: qp.m])
+        if fused is None:
+            c_dot = self._make_safe(s[: qp.m])
+        else:
+            c_dot = np.empty(qp.m)
+            if not cycle_kernels.guard(s, qp.bounds, qp.A, qp.k, c_dot):
+                self.message = "solver returned a non-finite command"
+                c_dot = None
         if c_dot is None:
             return self._stop(ControllerStatus.SOLVER_FAILED, self.message)
         self.status = ControllerStatus.OK
         self._ok_cycles += 1
         return c_dot, ControllerStatus.OK
+
+    def _limits_jacobian(self) -> np.ndarray:
+        return self.model.frame_jacobian(self._limits_frame)
+
+    def _fill_per_row(self, q: np.ndarray, frames: Mapping[str, Pose]) -> str | None:
+        """The per-row path: the task stack, then the bounds in NumPy; why the observation
+        is refused, or None."""
+        for frame in self.world_frames:
+            pose = frames.get(frame)
+            if pose is None:
+                return f"observation lacks frame {frame!r}"
+            if not (_all_finite(pose[0].ravel()) and _all_finite(pose[1])):
+                return f"pose of frame {frame!r} contains NaN or inf"
+        qp, state = self.qp, self._state
+        state.set(q, frames)
+        e = self._e
+        self._stack.evaluate(state, e, qp.J)
+        # eqs. 17-18: l_A = g_l - e, u_A = g_u - e (times the gain, 1/s in the paper)
+        np.subtract(self._task[:2], e, out=qp.task)
+        if self._gain is not None:
+            qp.task *= self._gain
+        if qp.k:
+            qp.G[:] = state.jacobian(self.limits.frame)[self._hard_rows]
+        if self._q_limits is not None:
+            self._update_box(q)
+        return None
 
     def _update_box(self, q: np.ndarray) -> None:
         """Controllable bounds: model velocity limits intersected with the joint position

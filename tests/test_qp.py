@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cbmc.qp import SlackQP, SolveOutcome, make_backend
+from cbmc.qp.slack_qp import INF
 
 BACKENDS = ["osqp", "daqp", "proxqp", "qpsolvers:osqp", "qpsolvers:proxqp"]
 # ProxQP 0.8 stops early on some of these QPs (mu = 1e-3 makes the c_dot part of the cost tiny):
@@ -33,20 +34,19 @@ def random_qp(rng: np.random.Generator, m: int = 7, p: int = 6, k: int = 6) -> S
 
 
 def test_layout_views_share_storage():
+    """J, G and every named bound are views into the two arrays that the backends read: A
+    = [[G, 0], [J, I]] and bounds = [lower; upper] over [box; hard; task]."""
     qp = SlackQP(3, 2, 1, np.ones(5))
     qp.J[:] = [[1, 2, 3], [4, 5, 6]]
     qp.G[:] = [[7, 8, 9]]
-    np.testing.assert_array_equal(qp.columns, [[1, 1, 4, 7], [1, 2, 5, 8], [1, 3, 6, 9]])
-    indices, indptr = qp.csc_pattern()
-    import scipy.sparse as sp
-
-    a = sp.csc_matrix((qp.csc_data, indices, indptr), shape=(6, 5)).toarray()
-    expected = np.zeros((6, 5))
-    expected[:3, :3] = np.eye(3)
-    expected[3:5, :3], expected[3:5, 3:] = qp.J, np.eye(2)
-    expected[5, :3] = qp.G
-    np.testing.assert_array_equal(a, expected)
-    np.testing.assert_array_equal(qp.dense_rows(), expected[3:])
+    np.testing.assert_array_equal(qp.A, [[7, 8, 9, 0, 0], [1, 2, 3, 1, 0], [4, 5, 6, 0, 1]])
+    qp.box_lower[:], qp.hard_upper[:], qp.task[:] = -1.0, 2.0, [[-3.0, -4.0], [3.0, 4.0]]
+    np.testing.assert_array_equal(qp.lower, [-1, -1, -1, -INF, -3, -4])
+    np.testing.assert_array_equal(qp.upper, [INF, INF, INF, 2, 3, 4])
+    assert qp.bounds.flags.c_contiguous and qp.A.flags.c_contiguous
+    s = np.array([1.0, 0.0, 0.0, 0.5, 0.0])
+    # [c_dot; G c_dot; J c_dot + eps] = [1, 0, 0, 7, 1.5, 4]: only the hard row is outside
+    assert qp.violation(s) == pytest.approx(5.0)  # G c_dot = 7 > 2
 
 
 def test_backends_agree_on_random_instances():

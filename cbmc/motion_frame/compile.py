@@ -18,6 +18,7 @@ from cbmc.controller import PhaseController
 from cbmc.errors import ConfigurationError
 from cbmc.kinematics import KinematicModel
 from cbmc.motion_frame.spec import BindError, MotionFrame, PhaseSpec
+from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.tasks import AxisComponent, PointFeature, RelativePosition
 
 
@@ -47,7 +48,7 @@ def compile_motion_frame(
     frame: MotionFrame,
     model: KinematicModel,
     controlled_frame: str | None = None,
-    solver: str = "osqp",
+    solver: str = DEFAULT_SOLVER,
     dt: float = 0.001,
     controller_options: Mapping[str, Any] | None = None,
     observed_frames: Collection[str] | None = None,

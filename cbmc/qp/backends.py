@@ -1,4 +1,4 @@
-"""QP backends for ``SlackQP``: native warm-started OSQP (default), DAQP, ProxQP, and any
+"""QP backends for ``SlackQP``: native DAQP (the default), warm-started OSQP, ProxQP, and any
 qpsolvers solver by name.
 
 Every backend reads the SlackQP buffers, solves, and returns ``(s, outcome)``; ``s`` is
@@ -51,7 +51,9 @@ class QPBackend(ABC):
 class OsqpBackend(QPBackend):
     """Native OSQP: set up once per phase, then ``update`` + warm-started ``solve``.
 
-    OSQP reads the SlackQP's own CSC data and bound arrays: nothing is copied per cycle.
+    OSQP's constraint matrix is [[I_m, 0], A] in CSC form, with the bounds exactly
+    ``qp.lower``/``qp.upper``; per cycle the backend copies A's first m columns (J and G)
+    into its CSC data (OSQP reads columns, the shared layout stores rows) and nothing else.
     """
 
     name = "osqp"
@@ -69,10 +71,24 @@ class OsqpBackend(QPBackend):
         super().__init__(qp)
         import osqp
 
-        indices, indptr = qp.csc_pattern()
-        shape = (qp.m + qp.p + qp.k, qp.n)
+        m, p, k = qp.m, qp.p, qp.k
+        per_column = 1 + k + p
+        # CSC data: column j < m is [its box row; A[:, j]], slack column i its task row only
+        self._data = np.ones(m * per_column + p)
+        self._columns = self._data[: m * per_column].reshape(m, per_column)
+        self._columns[:, 1:] = qp.A[:, :m].T
+        indices = np.concatenate(
+            [np.r_[j, m : m + k + p] for j in range(m)] + [np.arange(m + k, m + k + p)]
+        )
+        indptr = np.concatenate(
+            [np.arange(m + 1) * per_column, m * per_column + np.arange(1, p + 1)]
+        )
+        shape = (m + k + p, qp.n)
         # set up with all-ones values so that no structural entry is taken for a zero
-        a_matrix = sp.csc_matrix((np.ones_like(qp.csc_data), indices, indptr), shape=shape)
+        a_matrix = sp.csc_matrix(
+            (np.ones_like(self._data), indices.astype(np.int64), indptr.astype(np.int64)),
+            shape=shape,
+        )
         p_matrix = sp.csc_matrix(sp.diags(2.0 * qp.weights))
         settings = {**self.DEFAULTS, **options}
         self._osqp = osqp.OSQP()
@@ -80,6 +96,7 @@ class OsqpBackend(QPBackend):
             P=p_matrix, q=np.zeros(qp.n), A=a_matrix, l=qp.lower, u=qp.upper, **settings
         )
         self._solver = self._osqp._solver  # native object: skips the wrapper's per-call cost
+        self._m = m
         status = osqp.SolverStatus
         self._ok = (int(status.OSQP_SOLVED), int(status.OSQP_SOLVED_INACCURATE))
         self._infeasible = (
@@ -90,8 +107,9 @@ class OsqpBackend(QPBackend):
 
     def solve(self) -> tuple[np.ndarray | None, SolveOutcome]:
         qp, solver = self.qp, self._solver
+        self._columns[:, 1:] = qp.A[:, : self._m].T
         solver.update_data_vec(q=None, l=qp.lower, u=qp.upper)
-        solver.update_data_mat(P_x=None, P_i=None, A_x=qp.csc_data, A_i=None)
+        solver.update_data_mat(P_x=None, P_i=None, A_x=self._data, A_i=None)
         solver.solve()
         status = solver.info.status_val
         if status in self._ok:
@@ -105,32 +123,13 @@ class OsqpBackend(QPBackend):
         self._solver.warm_start(x=np.zeros(self.qp.n), y=np.zeros(self.qp.lower.size))
 
 
-class _DenseBackend(QPBackend):
-    """Shared dense layout: rows C = [[J I_p], [G 0]], simple bounds on all of s.
+class DaqpBackend(QPBackend):
+    """DAQP (dual active set, exact on small dense QPs) on a workspace set up once per phase.
 
-    ``_lower``/``_upper`` hold [bounds on s (n); bounds of the rows of C (p + k)], the
-    layout DAQP wants; the slack part of the simple bounds stays +-INF.
-    """
-
-    def __init__(self, qp: SlackQP) -> None:
-        super().__init__(qp)
-        self._C = qp.dense_rows()
-        self._H = np.diag(2.0 * qp.weights)
-        n = qp.n
-        self._upper = np.full(n + qp.p + qp.k, INF)
-        self._lower = np.full(n + qp.p + qp.k, -INF)
-        self._row_lower, self._row_upper = self._lower[n:], self._upper[n:]
-        self._box_lower, self._box_upper = self._lower[:n], self._upper[:n]
-
-    def _fill(self) -> None:
-        qp, m = self.qp, self.qp.m
-        self._C[:, :m] = qp.columns[:, 1:].T
-        self._lower[:m], self._upper[:m] = qp.box_lower, qp.box_upper
-        self._row_lower[:], self._row_upper[:] = qp.lower[m:], qp.upper[m:]
-
-
-class DaqpBackend(_DenseBackend):
-    """DAQP (dual active set, exact on small dense QPs); solved from scratch each cycle."""
+    DAQP reads the shared layout as it is: ``qp.A`` for its general rows and
+    ``qp.upper``/``qp.lower`` with the first m entries as simple bounds on c_dot. Each cycle
+    updates A and the bounds and starts from the previous cycle's active set (``reset``
+    forgets it)."""
 
     name = "daqp"
     _MESSAGES = {
@@ -146,21 +145,53 @@ class DaqpBackend(_DenseBackend):
         super().__init__(qp)
         import daqp
 
-        self._daqp_solve = daqp.solve
+        self._daqp = daqp
+        self._H = np.diag(2.0 * qp.weights)
         self._f = np.zeros(qp.n)
-        self._sense = np.zeros(self._upper.size, dtype=ctypes.c_int)
         self._options = options
+        self._setup()
+
+    def _setup(self) -> None:
+        qp = self.qp
+        self._model = self._daqp.Model()
+        sense = np.zeros(qp.lower.size, dtype=ctypes.c_int)
+        exitflag, _ = self._model.setup(self._H, self._f, qp.A, qp.upper, qp.lower, sense)
+        if exitflag < 0:
+            raise ValueError(f"DAQP set-up failed (exit flag {exitflag})")
+        if self._options:
+            self._model.settings = {**self._model.settings, **self._options}
+        self._update = self._model.update
+        self._solve = self._model.solve
 
     def solve(self) -> tuple[np.ndarray | None, SolveOutcome]:
-        self._fill()
-        x, _, exitflag, _ = self._daqp_solve(
-            self._H, self._f, self._C, self._upper, self._lower, self._sense, **self._options
-        )
+        qp = self.qp
+        self._update(A=qp.A, bupper=qp.upper, blower=qp.lower)
+        x, _, exitflag, _ = self._solve()
         if exitflag in (1, 2):
-            return np.asarray(x), SolveOutcome.SOLVED
+            return x, SolveOutcome.SOLVED
         reason = self._MESSAGES.get(exitflag, f"exit flag {exitflag}")
         outcome = SolveOutcome.INFEASIBLE if exitflag == -1 else SolveOutcome.FAILED
         return self._fail(outcome, f"DAQP: {reason}")
+
+    def reset(self) -> None:
+        self._setup()
+
+
+class _DenseBackend(QPBackend):
+    """Backends that bound every variable: simple bounds over all of s (the slack part
+    +-INF, the c_dot part copied from ``qp.box`` each cycle) and the rows of ``qp.A``."""
+
+    def __init__(self, qp: SlackQP) -> None:
+        super().__init__(qp)
+        self._H = np.diag(2.0 * qp.weights)
+        self._simple = np.empty((2, qp.n))
+        self._simple[0], self._simple[1] = -INF, INF
+        self._box_lower, self._box_upper = self._simple
+        m = qp.m
+        self._row_lower, self._row_upper = qp.lower[m:], qp.upper[m:]
+
+    def _fill(self) -> None:
+        self._simple[:, : self.qp.m] = self.qp.box
 
 
 class ProxqpBackend(_DenseBackend):
@@ -192,7 +223,7 @@ class ProxqpBackend(_DenseBackend):
             np.zeros(qp.n),
             None,
             None,
-            self._C,
+            self.qp.A,
             self._row_lower,
             self._row_upper,
             self._box_lower,
@@ -209,7 +240,7 @@ class ProxqpBackend(_DenseBackend):
     def solve(self) -> tuple[np.ndarray | None, SolveOutcome]:
         self._fill()
         self._solver.update(
-            C=self._C,
+            C=self.qp.A,
             l=self._row_lower,
             u=self._row_upper,
             l_box=self._box_lower,
@@ -250,7 +281,7 @@ class QpsolversBackend(_DenseBackend):
         n = self.qp.n
         lo, hi = self._row_lower, self._row_upper
         up, down = hi < INF, lo > -INF
-        g = np.vstack([self._C[up], -self._C[down]])
+        g = np.vstack([self.qp.A[up], -self.qp.A[down]])
         h = np.concatenate([hi[up], -lo[down]])
         lb = np.where(self._box_lower > -INF, self._box_lower, -np.inf)
         ub = np.where(self._box_upper < INF, self._box_upper, np.inf)
@@ -272,6 +303,10 @@ class QpsolversBackend(_DenseBackend):
             return np.asarray(solution.x), SolveOutcome.SOLVED
         return self._fail(SolveOutcome.FAILED, f"{self.name}: no solution found")
 
+
+DEFAULT_SOLVER = "daqp"
+"""The backend every controller, episode and command uses unless told otherwise: DAQP is
+exact and the fastest measured here (docs/controller.md)."""
 
 NATIVE_BACKENDS: dict[str, type[QPBackend]] = {
     "osqp": OsqpBackend,
@@ -298,8 +333,8 @@ def _importable(name: str) -> bool:
 
 
 def make_backend(name: str, qp: SlackQP, **options: Any) -> QPBackend:
-    """Backend by name: ``osqp`` (default), ``daqp``, ``proxqp``, or ``qpsolvers:<solver>``
-    (a bare qpsolvers name that is not native also works)."""
+    """Backend by name: ``daqp`` (``DEFAULT_SOLVER``), ``osqp``, ``proxqp``, or
+    ``qpsolvers:<solver>`` (a bare qpsolvers name that is not native also works)."""
     import qpsolvers
 
     if name in NATIVE_BACKENDS and _importable(name):

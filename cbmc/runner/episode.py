@@ -19,6 +19,7 @@ from cbmc.kinematics import Pose
 from cbmc.learners.segmentation import Segmentation, segment
 from cbmc.motion_frame import MotionFrame, PhaseRecord, PhaseSequencer, compile_motion_frame
 from cbmc.motion_frame.compile import check_observed
+from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.robots.arm import load_arm
 from cbmc.robots.events import Interval, interval_rows
 from cbmc.robots.liquid import ParticleCounts
@@ -137,7 +138,7 @@ def scene_for_seed(seed: int, fill: float, kind: str = "pancake") -> SceneConfig
 def run_episode(
     frame: MotionFrame,
     config: SceneConfig,
-    solver: str = "osqp",
+    solver: str = DEFAULT_SOLVER,
     max_time_s: float = 60.0,
     settle_s: float = 1.5,
     on_step: Callable[[PouringPlant], None] | None = None,

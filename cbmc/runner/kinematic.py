@@ -21,6 +21,7 @@ import numpy as np
 from cbmc import motionframes
 from cbmc.kinematics import Pose
 from cbmc.motion_frame import PhaseRecord, PhaseSequencer, compile_motion_frame, load_motion_frame
+from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.robots.kinematic import KinematicPlant
 from cbmc.runner.loop import run_loop
 
@@ -58,7 +59,7 @@ def panda_with_cup() -> tuple[Any, np.ndarray]:
 
 
 def run_kinematic(
-    solver: str = "osqp",
+    solver: str = DEFAULT_SOLVER,
     seed: int = 0,
     duration_s: float = 60.0,
     frame_path: str | Path | None = None,

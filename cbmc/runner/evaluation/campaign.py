@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from cbmc.errors import CbmcError
+from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.robots.pouring_task import TARGET_ML
 from cbmc.runner.monitors import MONITORED_PHASE
 
@@ -74,7 +75,7 @@ class EpisodeSpec:
     learner_path: str
     monitor_phase: str
     target_ml: float
-    solver: str = "daqp"
+    solver: str = DEFAULT_SOLVER
     record: bool = True
     particle_rate_hz: float = 10.0
 
@@ -129,7 +130,7 @@ def condition_episode(
     config: Any,
     target_ml: float = TARGET_ML,
     monitor_phase: str = MONITORED_PHASE,
-    solver: str = "daqp",
+    solver: str = DEFAULT_SOLVER,
     recorder: Any = None,
     on_step: Callable[[Any], None] | None = None,
 ) -> tuple[Any, dict[str, object], Any]:
@@ -344,7 +345,7 @@ class Campaign:
         seed: int = 1,
         monitor_phase: str = MONITORED_PHASE,
         target_ml: float = TARGET_ML,
-        solver: str = "daqp",
+        solver: str = DEFAULT_SOLVER,
         record: bool = True,
         fill: float | None = None,
     ) -> None:
