@@ -1,7 +1,8 @@
 """Benchmark of one control cycle of the Panda in pouring phase 1 (paper 002 eq. 15).
 
 A cycle is ``PhaseController.compute``: kinematics update + task Jacobians (six rows: the
-world components of e1 and e3) + QP update + solve + the hard-limit guard. Every solver
+world components of e1 and e3) + QP update + solve + the hard-limit guard, on the fused path
+(the default) and, as ``<solver>:per-row``, on the per-row NumPy path. Every solver
 replays the same recorded closed-loop observation sequence (the arm converging from several
 starts), so warm starts see realistic cycle-to-cycle changes and all solvers see the same
 inputs. Rounds alternate the solvers to spread machine noise. ``set_bounds_us`` is the
@@ -23,7 +24,7 @@ from collections.abc import Callable
 import numpy as np
 
 from cbmc import Observation, PhaseController, Pose, PouringTasks, TaskConstraint, VelocityLimits
-from cbmc.qp import QPBackend, SolveOutcome
+from cbmc.qp import DEFAULT_SOLVER, QPBackend, SolveOutcome
 from cbmc.robots import PinocchioArm, load_arm
 
 STARTS = [
@@ -34,7 +35,7 @@ STARTS = [
 MAKER = Pose(np.eye(3), np.array([0.5, 0.1, 0.25]))
 
 
-def phase1(arm: PinocchioArm, solver: str) -> PhaseController:
+def phase1(arm: PinocchioArm, solver: str, fused: bool = True) -> PhaseController:
     tasks = PouringTasks.build("cup", "maker")
     lower = [-0.01, -0.01, 0.20, -0.005, -0.005, 0.105]
     upper = [0.01, 0.01, 0.22, 0.005, 0.005, 0.108]
@@ -43,7 +44,7 @@ def phase1(arm: PinocchioArm, solver: str) -> PhaseController:
         TaskConstraint(task, lo, hi) for task, lo, hi in zip(rows, lower, upper, strict=True)
     ]
     limits = VelocityLimits("cup", (-0.5, 0.5), (-1.0, 1.0))
-    return PhaseController(arm, constraints, limits, solver=solver)
+    return PhaseController(arm, constraints, limits, solver=solver, fused=fused)
 
 
 def record_observations(
@@ -65,9 +66,11 @@ def record_observations(
 
 
 def time_solver(
-    arm: PinocchioArm, solver: str, observations: list[Observation]
+    arm: PinocchioArm, variant: str, observations: list[Observation]
 ) -> tuple[np.ndarray, list]:
-    controller = phase1(arm, solver)
+    """``variant``: a solver name, or ``<solver>:per-row`` for the per-row NumPy path."""
+    solver = variant.removesuffix(":per-row")
+    controller = phase1(arm, solver, fused=solver == variant)
     seconds = np.empty(len(observations))
     commands = []
     for i, observation in enumerate(observations):
@@ -88,8 +91,10 @@ class _ZeroBackend(QPBackend):
         return np.zeros(self.qp.n), SolveOutcome.SOLVED
 
 
-def controller_overhead_us(arm: PinocchioArm, observations: list[Observation]) -> float:
-    controller = phase1(arm, "daqp")
+def controller_overhead_us(
+    arm: PinocchioArm, observations: list[Observation], fused: bool = True
+) -> float:
+    controller = phase1(arm, "daqp", fused)
     controller.backend = _ZeroBackend(controller.qp)
     seconds = []
     for observation in observations:
@@ -144,7 +149,7 @@ def main() -> None:
     arm = load_arm("panda")
     arm.add_frame("cup", "tool", (0.0, 0.0, 0.05))
     observations, reference = record_observations(arm, args.cycles)
-    solvers = ["osqp", "daqp", "proxqp"]
+    solvers = ["osqp", "daqp", "proxqp", "daqp:per-row", "osqp:per-row"]
     samples: dict[str, list[np.ndarray]] = {name: [] for name in solvers}
     errors: dict[str, float] = {}
     for round_index in range(args.rounds):
@@ -158,7 +163,7 @@ def main() -> None:
     result = {
         "cycles": len(observations),
         "rounds": args.rounds,
-        "default": "osqp",
+        "default": DEFAULT_SOLVER,
         "solvers": {
             name: {
                 "median_us": round(float(np.median(np.concatenate(s))) * 1e6, 2),
@@ -169,6 +174,9 @@ def main() -> None:
         },
         "oneshot_qpsolvers_osqp_median_us": round(float(np.median(oneshot)) * 1e6, 2),
         "controller_without_solver_median_us": controller_overhead_us(arm, observations),
+        "controller_without_solver_per_row_median_us": controller_overhead_us(
+            arm, observations, fused=False
+        ),
         **bound_write_us(arm),
         "machine": f"{platform.machine()} {platform.python_implementation()} "
         f"{platform.python_version()}",
