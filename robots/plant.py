@@ -77,6 +77,9 @@ class PouringPlant:
         self._particle_qpos = slice(first, first + 3 * n)
         first_dof = m.joint("particle0-x").dofadr[0] if n else 0
         self._particle_dof = slice(first_dof, first_dof + 3 * n)
+        # parked particles collide with nothing (not even in the broadphase) until released
+        self._particle_geom = np.array([m.geom(f"particle{i}").id for i in range(n)], dtype=int)
+        self._particle_body = m.geom_bodyid[self._particle_geom].copy()
         self._cup_site = m.site(CUP_FRAME).id
         self._target_site = m.site(scene.target_name).id
         self._sensor = {
@@ -175,6 +178,7 @@ class PouringPlant:
             np.random.default_rng([cfg.seed, 1]),
         )
         self._parked = list(range(self.n_particles - 1, -1, -1))  # a stack: pop() emits
+        self._collides(np.arange(self.n_particles), False)
         self._set_liquid_mass()
         mujoco.mj_forward(self.model, d)
         self.events = EventDetectors(self.dt, **EVENT_OPTIONS)
@@ -380,6 +384,7 @@ class PouringPlant:
                 d.qvel[qvel : qvel + 3] = 0.0
                 d.qfrc_applied[qvel + 2] = self._particle_z_force
                 self._parked.append(int(i))
+            self._collides(back, False)
             self.reservoir.absorb(len(back))
         self._set_liquid_mass()
 
@@ -429,7 +434,16 @@ class PouringPlant:
         if not np.any(velocity):  # MuJoCo wakes a sleeping tree that moves: 1 um/s down
             d.qvel[qvel + 2] = -1e-6
         d.qfrc_applied[qvel + 2] = 0.0
+        self._collides(i, True)
         self.classifier.emit(i)
+
+    def _collides(self, particles: np.ndarray | int, on: bool) -> None:
+        """Switch particles' contacts on (in flight) or off (parked): geom and body masks,
+        which the broadphase reads."""
+        m, bit = self.model, 1 if on else 0
+        g, b = self._particle_geom[particles], self._particle_body[particles]
+        m.geom_contype[g] = m.geom_conaffinity[g] = bit
+        m.body_contype[b] = m.body_conaffinity[b] = bit
 
     def _set_liquid_mass(self) -> None:
         """The liquid body carries the reservoir's mass at its centre (an upright slug's

@@ -217,6 +217,9 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
     spec = arm_spec("panda")
     spec.option.timestep = 0.001
     spec.option.solver = mujoco.mjtSolver.mjSOL_CG
+    # a resting pile never converges to 1e-8 (CG hit its 100 iterations every step); 20
+    # warm-started iterations keep penetration (2.24 mm) and the pile within run-to-run noise
+    spec.option.iterations = 20
     # the pool's particles sleep until poured (tolerance 0: nothing else ever falls asleep)
     spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_SLEEP
     spec.option.sleep_tolerance = 0.0
