@@ -232,6 +232,8 @@ class PhaseController:
         self.fused_rows: FusedRows | None = None
         if fused:
             self.fused_rows = FusedRows.build([c.task for c in self.constraints], model)
+        if self.fused_rows is not None:
+            self._kernel_rows, self._kernel_guard = cycle_kernels.kernels()
         self._hard_index_array = np.asarray(hard_rows, dtype=np.int64)
         # the hard rows' Jacobian is the rows' own frame's unless the limits name another
         self._limits_frame = (
@@ -539,7 +541,7 @@ class PhaseController:
             rotation, origin = model.frame_pose(fused.frame)
             jacobian = model.frame_jacobian(fused.frame)
             limits = self._limits_jacobian() if self._limits_frame else jacobian
-            code = cycle_kernels.fused_rows(
+            code = self._kernel_rows(
                 q,
                 rotation,
                 origin,
@@ -576,7 +578,7 @@ class PhaseController:
             c_dot = self._make_safe(s[: qp.m])
         else:
             c_dot = np.empty(qp.m)
-            if not cycle_kernels.guard(s, qp.bounds, qp.A, qp.k, c_dot):
+            if not self._kernel_guard(s, qp.bounds, qp.A, qp.k, c_dot):
                 self.message = "solver returned a non-finite command"
                 c_dot = None
         if c_dot is None:

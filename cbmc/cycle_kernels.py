@@ -1,9 +1,10 @@
 """The compiled parts of one control cycle: the fused task rows and the hard-limit guard.
 
-Two loops over a few dozen numbers each, compiled by numba (``cache=True``: the first use on a
-machine compiles them, ~1 s, later processes load the cache). Without numba they run as the
-plain Python below, which is slow; ``COMPILED`` says which. ``NUMBA_DISABLE_JIT=1`` runs the
-Python versions on purpose (to step through them in a debugger). The maths is in
+Two loops over a few dozen numbers each, written here in plain Python and compiled by numba on
+first use (``kernels()``: numba is imported then, not with cbmc; ``cache=True``: the first use
+on a machine compiles them, ~1 s, later processes load the cache). Without numba they run as
+the plain Python below, which is slow; ``compiled()`` says which. ``NUMBA_DISABLE_JIT=1`` runs
+the Python versions on purpose (to step through them in a debugger). The maths is in
 ``cbmc.fused_rows``; ``PhaseController(fused=False)`` is the per-row NumPy path that computes
 the same command without these kernels.
 """
@@ -12,27 +13,34 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 
-try:
-    import numba
-
-    COMPILED = numba.config.DISABLE_JIT == 0
-    """True when the kernels are compiled (numba installed and not disabled)."""
-
-    def _kernel(function: Callable[..., Any]) -> Callable[..., Any]:
-        return numba.njit(cache=True, nogil=True)(function)
-
-except ImportError:  # pragma: no cover - numba is a dependency; this keeps a bare install going
-    COMPILED = False
-
-    def _kernel(function: Callable[..., Any]) -> Callable[..., Any]:
-        return function
+_KERNELS: tuple[Callable[..., int], Callable[..., bool]] | None = None
+_COMPILED = False
 
 
-@_kernel
+def kernels() -> tuple[Callable[..., int], Callable[..., bool]]:
+    """(fused_rows, guard), compiled by numba if it is installed (once per process)."""
+    global _KERNELS, _COMPILED
+    if _KERNELS is None:
+        try:
+            import numba
+        except ImportError:  # pragma: no cover - numba is a dependency; a bare install runs
+            _KERNELS = (fused_rows, guard)
+        else:
+            jit = numba.njit(cache=True, nogil=True)
+            _KERNELS = (jit(fused_rows), jit(guard))
+            _COMPILED = numba.config.DISABLE_JIT == 0
+    return _KERNELS
+
+
+def compiled() -> bool:
+    """True when ``kernels()`` are compiled (numba installed and not disabled)."""
+    kernels()
+    return _COMPILED
+
+
 def fused_rows(
     q: np.ndarray,
     rotation: np.ndarray,
@@ -116,7 +124,6 @@ def fused_rows(
     return 0
 
 
-@_kernel
 def guard(s: np.ndarray, bounds: np.ndarray, a_matrix: np.ndarray, k: int, out: np.ndarray) -> bool:
     """c_dot = s[:m] made safe (``PhaseController._make_safe``'s rule): clipped to the box,
     then scaled toward zero until the k hard rows G c_dot hold. False if not finite."""

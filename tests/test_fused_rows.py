@@ -20,7 +20,7 @@ from cbmc import (
     TaskConstraint,
     VelocityLimits,
 )
-from cbmc.cycle_kernels import COMPILED
+from cbmc.cycle_kernels import compiled
 from cbmc.robots import FloatingObject, configuration_from_pose
 
 
@@ -180,4 +180,4 @@ def test_fused_path_refuses_bad_observed_poses_and_recovers():
 
 def test_the_kernels_are_compiled():
     """numba is a dependency: a default install runs the compiled kernels."""
-    assert COMPILED
+    assert compiled()
