@@ -26,7 +26,7 @@ def kernels() -> tuple[Callable[..., int], Callable[..., bool]]:
     if _KERNELS is None:
         try:
             import numba
-        except ImportError:  # pragma: no cover - numba is a dependency; a bare install runs
+        except ImportError:  # pragma: no cover - numba is a dependency: Python kernels, slow
             _KERNELS = (fused_rows, guard)
         else:
             jit = numba.njit(cache=True, nogil=True)
