@@ -234,7 +234,7 @@ class PhaseController:
             self.fused_rows = FusedRows.build([c.task for c in self.constraints], model)
         if self.fused_rows is not None:
             self._kernel_rows, self._kernel_guard = cycle_kernels.kernels()
-        self._hard_index_array = np.asarray(hard_rows, dtype=np.int64)
+        self._hard_components = np.asarray(hard_rows, dtype=np.int64)  # of each hard row
         # the hard rows' Jacobian is the rows' own frame's unless the limits name another
         self._limits_frame = (
             limits.frame
@@ -549,7 +549,7 @@ class PhaseController:
                 limits,
                 fused.world,
                 fused.plan,
-                self._hard_index_array,
+                self._hard_components,
                 self._task,
                 self._box_limits,
                 self._inv_dt,

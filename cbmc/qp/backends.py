@@ -152,12 +152,11 @@ class DaqpBackend(QPBackend):
         self._setup()
 
     def _setup(self) -> None:
+        """A new workspace (no active set yet); a failed set-up shows in the next solve."""
         qp = self.qp
         self._model = self._daqp.Model()
         sense = np.zeros(qp.lower.size, dtype=ctypes.c_int)
-        exitflag, _ = self._model.setup(self._H, self._f, qp.A, qp.upper, qp.lower, sense)
-        if exitflag < 0:
-            raise ValueError(f"DAQP set-up failed (exit flag {exitflag})")
+        self._model.setup(self._H, self._f, qp.A, qp.upper, qp.lower, sense)
         if self._options:
             self._model.settings = {**self._model.settings, **self._options}
         self._update = self._model.update
@@ -165,7 +164,9 @@ class DaqpBackend(QPBackend):
 
     def solve(self) -> tuple[np.ndarray | None, SolveOutcome]:
         qp = self.qp
-        self._update(A=qp.A, bupper=qp.upper, blower=qp.lower)
+        updated = self._update(A=qp.A, bupper=qp.upper, blower=qp.lower)
+        if updated < 0:  # the workspace kept the previous data: never solve those
+            return self._fail(SolveOutcome.FAILED, f"DAQP: update failed (exit flag {updated})")
         x, _, exitflag, _ = self._solve()
         if exitflag in (1, 2):
             return x, SolveOutcome.SOLVED
