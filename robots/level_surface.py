@@ -18,6 +18,7 @@ Canonical axes: the tilt is about the container's y axis, so the lip's lowest po
 
 from __future__ import annotations
 
+import bisect
 import functools
 import math
 from dataclasses import dataclass
@@ -133,6 +134,12 @@ class LevelSurface:
             safe = np.maximum(volume, 1e-18)
             self.levels[i], self.volumes[i] = d, volume
             self.com_x[i], self.com_z[i] = mx / safe, mz / safe
+        # the tables as Python lists, for ``state`` (1 kHz): bisect and plain float arithmetic
+        # are a few times faster than NumPy on one element, and give the same numbers
+        self._rows = [
+            (v.tolist(), (lv.tolist(), cx.tolist(), cz.tolist()))
+            for v, lv, cx, cz in zip(self.volumes, self.levels, self.com_x, self.com_z, strict=True)
+        ]
         self._lip_r, self._lip_z = profile.lip_radius_m, profile.height_m
         lips = np.array([self.lip_low_m(t) for t in self.thetas])
         self.below_lip = np.array(
@@ -163,16 +170,11 @@ class LevelSurface:
         w = pos - i
         out = []
         for k in (i, i + 1):  # one search per row, three interpolations on it
-            vols = self.volumes[k]
-            j = min(max(int(np.searchsorted(vols, volume_m3)), 1), LEVELS - 1)
+            vols, tables = self._rows[k]
+            j = min(max(bisect.bisect_left(vols, volume_m3), 1), LEVELS - 1)
             v0, v1 = vols[j - 1], vols[j]
             f = min(max((volume_m3 - v0) / (v1 - v0), 0.0), 1.0) if v1 > v0 else 0.0
-            out.append(
-                tuple(
-                    float(row[k, j - 1] + f * (row[k, j] - row[k, j - 1]))
-                    for row in (self.levels, self.com_x, self.com_z)
-                )
-            )
+            out.append(tuple(row[j - 1] + f * (row[j] - row[j - 1]) for row in tables))
         level, cx, cz = ((1 - w) * a + w * b for a, b in zip(out[0], out[1], strict=True))
         return SurfaceState(level, level - self.lip_low_m(theta), cx, cz)
 
