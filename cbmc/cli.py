@@ -251,7 +251,6 @@ def _pour(args: argparse.Namespace) -> int:
 
 
 TABLE_HELP = "feature table CSV (default: the shipped demonstrations)"
-SCENES = ["pancake", "glass"]
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -262,6 +261,9 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from cbmc.robots.scene import SCENE_KINDS  # the one list of scene kinds
+
+    scenes = list(SCENE_KINDS)
     parser = OneLineParser(
         prog="cbmc", description="Constraint-based motion control learned from demonstrations."
     )
@@ -299,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--seed", type=arguments.seed, default=0, help="seed of the cup's start position"
     )
-    run.add_argument("--scene", choices=SCENES, default="pancake")
+    run.add_argument("--scene", choices=scenes, default="pancake")
     run.add_argument(
         "--bounds",
         type=arguments.existing_file,
@@ -322,7 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("frame", metavar="FRAME", type=arguments.existing_file)
     view.add_argument("--fill", type=arguments.fraction, default=0.5)
     view.add_argument("--seed", type=arguments.seed, default=0)
-    view.add_argument("--scene", choices=SCENES, default="pancake")
+    view.add_argument("--scene", choices=scenes, default="pancake")
     view.add_argument("--solver", default=DEFAULT_SOLVER)
     view.set_defaults(run=_view)
     demos = commands.add_parser("demos", help="demonstrations: generate, feature tables")

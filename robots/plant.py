@@ -25,7 +25,7 @@ from cbmc.robots.liquid import (
     TargetRegion,
 )
 from cbmc.robots.reservoir import Reservoir
-from cbmc.robots.scene import CUP_FRAME, SUPPORT_GAP_M, TABLE_TOP_M, BuiltScene
+from cbmc.robots.scene import CUP_FRAME, SUPPORT_GAP_M, TABLE_TOP_M, BuiltScene, Surface
 from cbmc.robots.sensors import (
     ForceTorqueSensor,
     ScaleSensor,
@@ -119,26 +119,11 @@ class PouringPlant:
         self._cup_outer_radius = cfg.cup.radius + cfg.cup.wall
         self._cup_radius2 = cfg.cup.radius**2
         self._cup_height = cfg.cup.height
-        # (top height [m], centre xy, radius or None for the whole table)
-        self._surfaces: list[tuple[float, tuple[float, float], float | None]] = [
-            (TABLE_TOP_M, (0.0, 0.0), None)
-        ]
-        if cfg.kind == "pancake":
-            self._surfaces.append((TABLE_TOP_M + cfg.maker_height, cfg.target_xy, cfg.maker_radius))
+        self._surfaces: list[Surface] = [(TABLE_TOP_M, (0.0, 0.0), None)]
+        self._surfaces += cfg.scene_kind.surfaces(cfg)
         self.capacity_m3 = cfg.cup.capacity_m3
         self.particle_volume_m3 = scene.particle_volume_m3
-        if cfg.kind == "pancake":
-            top = cfg.maker_height
-            self._target_region = TargetRegion(
-                cfg.target_xy,
-                cfg.maker_radius,
-                top - 0.005,
-                top + 0.1,  # whatever rests above the maker (a pile of batter stands high)
-            )
-        else:
-            self._target_region = TargetRegion(
-                cfg.target_xy, cfg.glass_radius, 0.02, 0.02 + cfg.glass_height
-            )
+        self._target_region = cfg.scene_kind.region(cfg)
         self.reset()
 
     def reset(self) -> None:

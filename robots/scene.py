@@ -13,6 +13,7 @@ hand's TCP in a side grasp (``CUP_IN_TOOL``); its origin is its bottom centre.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import mujoco
@@ -21,7 +22,7 @@ import numpy as np
 from cbmc.robots.arm import PinocchioArm, load_arm
 from cbmc.robots.ik import place_upright
 from cbmc.robots.level_surface import RevolutionProfile
-from cbmc.robots.liquid import LIQUIDS, LiquidSpec
+from cbmc.robots.liquid import LIQUIDS, LiquidSpec, TargetRegion
 from cbmc.robots.mujoco_arm import arm_spec
 
 TABLE_TOP_M = 0.0
@@ -71,17 +72,34 @@ class CupGeometry:
         return self.profile().capacity_m3
 
 
-TARGET_FRAMES = {"pancake": "pancakemaker", "glass": "glass"}
-"""Scene kind -> the observation frame it offers: its target's top centre, posed each cycle."""
-DEFAULT_LIQUID = {"pancake": "batter", "glass": "water"}
-"""Scene kind -> the liquid it pours unless told otherwise."""
+Surface = tuple[float, tuple[float, float], float | None]
+"""A surface the cup can stand on: (top height [m], centre xy [m], radius [m] or None for
+the whole table)."""
+
+
+@dataclass(frozen=True)
+class SceneKind:
+    """One kind of pouring scene: what it adds to the table and what it offers.
+
+    ``frame``: the observation frame of its target (the target's top centre, posed each
+    cycle), the one name a motion frame's uncontrolled object must have; ``liquid``: what it
+    pours unless told otherwise; ``add_target(spec, config)`` builds the target's bodies,
+    sites and sensors; ``region(config)``: where resting liquid counts as poured;
+    ``surfaces(config)``: where, besides the table, the cup can stand."""
+
+    name: str
+    frame: str
+    liquid: str
+    add_target: Callable[[mujoco.MjSpec, SceneConfig], None]
+    region: Callable[[SceneConfig], TargetRegion]
+    surfaces: Callable[[SceneConfig], list[Surface]]
 
 
 @dataclass(frozen=True)
 class SceneConfig:
     """What varies between episodes: the scene kind, the fill, the cup's start position."""
 
-    kind: str = "pancake"  # "pancake" | "glass"
+    kind: str = "pancake"  # a name of SCENE_KINDS: "pancake" | "glass"
     fill: float = 0.5  # liquid volume / the cup's capacity
     cup_xy: tuple[float, float] = (0.45, -0.2)  # [m] start position of the cup on the table
     target_xy: tuple[float, float] = (0.55, 0.15)  # [m] maker or glass centre
@@ -90,18 +108,16 @@ class SceneConfig:
     glass_radius: float = 0.04
     glass_height: float = 0.12
     cup: CupGeometry = field(default_factory=CupGeometry)
-    liquid: LiquidSpec | None = None  # None: the scene's DEFAULT_LIQUID
+    liquid: LiquidSpec | None = None  # None: the scene kind's liquid
     seed: int = 0  # the noise of the sensors and of where the liquid leaves the lip
 
     def __post_init__(self) -> None:
-        if self.kind not in TARGET_FRAMES:
-            raise ValueError(
-                f"scene kind {self.kind!r}: use {' or '.join(map(repr, TARGET_FRAMES))}"
-            )
+        if self.kind not in SCENE_KINDS:
+            raise ValueError(f"scene kind {self.kind!r}: use {' or '.join(map(repr, SCENE_KINDS))}")
         if not 0.0 <= self.fill <= 1.0:
             raise ValueError(f"fill {self.fill} must be in [0, 1] (liquid volume / capacity)")
         if self.liquid is None:
-            object.__setattr__(self, "liquid", LIQUIDS[DEFAULT_LIQUID[self.kind]])
+            object.__setattr__(self, "liquid", LIQUIDS[SCENE_KINDS[self.kind].liquid])
 
     @property
     def liquid_spec(self) -> LiquidSpec:
@@ -115,9 +131,13 @@ class SceneConfig:
         return particles_for(self.cup, self.liquid_spec, self.fill)
 
     @property
+    def scene_kind(self) -> SceneKind:
+        return SCENE_KINDS[self.kind]
+
+    @property
     def observed_frames(self) -> tuple[str, ...]:
         """The frames (besides the arm's own) whose poses this scene reports each cycle."""
-        return (TARGET_FRAMES[self.kind],)
+        return (self.scene_kind.frame,)
 
 
 # random reachable start positions of the cup, by seed (checked by IK when the scene is built)
@@ -264,56 +284,8 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
         objname=CUP_FRAME,
     )
 
-    tx, ty = config.target_xy
-    target_name = TARGET_FRAMES[config.kind]
-    if config.kind == "pancake":
-        maker = world.add_body(name=target_name, pos=[tx, ty, TABLE_TOP_M])
-        plate = maker.add_geom(
-            name=target_name,
-            type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-            size=[config.maker_radius, config.maker_height / 2, 0],
-            pos=[0, 0, config.maker_height / 2],
-            rgba=[0.2, 0.2, 0.22, 1],
-        )
-        plate.priority, plate.condim, plate.friction = 3, 3, [1.5, 0.01, 0.001]
-        plate.solref = list(STIFF_SOLREF)
-        maker.add_site(name=target_name, pos=[0, 0, config.maker_height])
-    else:
-        scale = world.add_body(name="scale", pos=[tx, ty, TABLE_TOP_M])
-        scale.add_geom(
-            name="scale",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[0.07, 0.07, 0.01],
-            pos=[0, 0, 0.01],
-            rgba=[0.3, 0.3, 0.3, 1],
-        )
-        glass = scale.add_body(name=target_name, pos=[0, 0, 0.02])
-        glass_geometry = CupGeometry(
-            radius=config.glass_radius,
-            height=config.glass_height,
-            wall=0.003,
-            floor=0.004,
-            walls=16,
-            mass=0.15,
-        )
-        _cup_walls(
-            glass,
-            glass_geometry,
-            target_name,
-            [0.8, 0.9, 1.0, 0.3],
-            priority=3,
-            condim=3,
-            friction=[0.6, 0.005, 0.0001],
-            solref=list(STIFF_SOLREF),
-        )
-        glass.add_site(name="glass-base", pos=[0, 0, 0])
-        glass.add_site(name=target_name, pos=[0, 0, config.glass_height])
-        spec.add_sensor(
-            name="scale-force",
-            type=mujoco.mjtSensor.mjSENS_FORCE,
-            objtype=mujoco.mjtObj.mjOBJ_SITE,
-            objname="glass-base",
-        )
+    target_name = config.scene_kind.frame
+    config.scene_kind.add_target(spec, config)
 
     spec.body("panda_link1").sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER  # the arm's tree
     particle_start = pool_positions(config.particles, liquid.particle_radius_m)
@@ -352,3 +324,91 @@ def _quat(rotation: np.ndarray) -> list[float]:
     quat = np.zeros(4)
     mujoco.mju_mat2Quat(quat, np.asarray(rotation, dtype=float).ravel())
     return quat.tolist()
+
+
+# -- the scene kinds -------------------------------------------------------------------------
+def _add_maker(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    """Paper 002's pancake maker: a hot plate (a cylinder) on the table."""
+    tx, ty = config.target_xy
+    name = SCENE_KINDS["pancake"].frame
+    maker = spec.worldbody.add_body(name=name, pos=[tx, ty, TABLE_TOP_M])
+    plate = maker.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[config.maker_radius, config.maker_height / 2, 0],
+        pos=[0, 0, config.maker_height / 2],
+        rgba=[0.2, 0.2, 0.22, 1],
+    )
+    plate.priority, plate.condim, plate.friction = 3, 3, [1.5, 0.01, 0.001]
+    plate.solref = list(STIFF_SOLREF)
+    maker.add_site(name=name, pos=[0, 0, config.maker_height])
+
+
+def _maker_region(config: SceneConfig) -> TargetRegion:
+    top = TABLE_TOP_M + config.maker_height
+    # whatever rests above the maker's disk counts (a pile of batter stands high)
+    return TargetRegion(config.target_xy, config.maker_radius, top - 0.005, top + 0.1)
+
+
+def _maker_surfaces(config: SceneConfig) -> list[Surface]:
+    return [(TABLE_TOP_M + config.maker_height, config.target_xy, config.maker_radius)]
+
+
+GLASS_ON_SCALE_M = 0.02
+"""Height of the scale's plate, on which the glass stands [m]."""
+
+
+def _add_glass(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    """A glass on a scale (papers 000, 001, 004): the scale's force sensor under the glass."""
+    tx, ty = config.target_xy
+    name = SCENE_KINDS["glass"].frame
+    scale = spec.worldbody.add_body(name="scale", pos=[tx, ty, TABLE_TOP_M])
+    scale.add_geom(
+        name="scale",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.07, 0.07, GLASS_ON_SCALE_M / 2],
+        pos=[0, 0, GLASS_ON_SCALE_M / 2],
+        rgba=[0.3, 0.3, 0.3, 1],
+    )
+    glass = scale.add_body(name=name, pos=[0, 0, GLASS_ON_SCALE_M])
+    glass_geometry = CupGeometry(
+        radius=config.glass_radius,
+        height=config.glass_height,
+        wall=0.003,
+        floor=0.004,
+        walls=16,
+        mass=0.15,
+    )
+    _cup_walls(
+        glass,
+        glass_geometry,
+        name,
+        [0.8, 0.9, 1.0, 0.3],
+        priority=3,
+        condim=3,
+        friction=[0.6, 0.005, 0.0001],
+        solref=list(STIFF_SOLREF),
+    )
+    glass.add_site(name="glass-base", pos=[0, 0, 0])
+    glass.add_site(name=name, pos=[0, 0, config.glass_height])
+    spec.add_sensor(
+        name="scale-force",
+        type=mujoco.mjtSensor.mjSENS_FORCE,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="glass-base",
+    )
+
+
+def _glass_region(config: SceneConfig) -> TargetRegion:
+    bottom = TABLE_TOP_M + GLASS_ON_SCALE_M
+    return TargetRegion(config.target_xy, config.glass_radius, bottom, bottom + config.glass_height)
+
+
+SCENE_KINDS: dict[str, SceneKind] = {
+    kind.name: kind
+    for kind in (
+        SceneKind("pancake", "pancakemaker", "batter", _add_maker, _maker_region, _maker_surfaces),
+        SceneKind("glass", "glass", "water", _add_glass, _glass_region, lambda config: []),
+    )
+}
+"""The scene kinds by name (``SceneConfig.kind``)."""
