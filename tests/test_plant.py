@@ -307,3 +307,41 @@ def test_reading_sensors_changes_nothing_in_the_simulation():
     np.testing.assert_array_equal(observation.q, sensors.q)
     np.testing.assert_array_equal(observation.cup_twist, sensors.cup_twist)
     assert sensors.step == read.steps == len(commands)
+
+
+def test_every_scene_kind_builds_and_offers_its_target_frame():
+    from cbmc.robots.scene import SCENE_KINDS
+
+    for name, kind in SCENE_KINDS.items():
+        config = SceneConfig(kind=name, fill=0.1)
+        plant = PouringPlant(build_scene(config))
+        assert config.observed_frames == (kind.frame,)
+        assert mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_SITE, kind.frame) >= 0
+        for _ in range(50):
+            plant.step(np.zeros(7))
+        assert plant.counts().in_cup == config.particles  # at rest: nothing left the cup
+        rotation, position = plant.target_pose()
+        region = plant.target_region  # its target's opening lies in the poured region
+        assert math.dist(position[:2], region.center_xy) < 1e-9
+        assert region.z_min <= position[2] <= region.z_max + 1e-9
+
+
+def test_pouring_into_the_glass_the_scale_weighs_what_was_poured():
+    """motionframes/pour-glass.yaml with its defaults, a cup a third full of water: the
+    liquid lands in the glass, and at rest the scale reads the poured volume within 2 ml."""
+    frame = load_motion_frame(motionframes.directory() / "pour-glass.yaml")
+    result = run_episode(frame.bind({}, use_defaults=True), scene_for_seed(1, 0.3, kind="glass"))
+    assert result.ok, result.timeline
+    assert result.poured_ml > 20.0 and result.spilled_ml == 0.0
+    assert result.scale_ml == pytest.approx(result.poured_ml, abs=2.0)
+    line = result.to_dict()
+    assert line["scale_ml"] == pytest.approx(result.scale_ml, abs=1e-3)
+    assert line["failed_cycles"] == 0
+
+
+def test_the_glass_frame_is_refused_in_the_pancake_scene(capsys):
+    code = main(["run", str(motionframes.directory() / "pour-glass.yaml"), "--scene", "pancake"])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "object 'glass' is not in this scene; the scene has: pancakemaker" in err[0]

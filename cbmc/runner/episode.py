@@ -43,6 +43,7 @@ class EpisodeResult:
     target_pos_m: tuple[float, float, float] = (0.0, 0.0, 0.0)  # the target's top centre
     wall_time_s: float = 0.0
     end_time_s: float = 0.0  # [s] the last step, settling included
+    scale_ml: float | None = None  # [ml] what the scale reads at the end (glass scenes)
 
     @property
     def poured_ml(self) -> float:
@@ -84,6 +85,7 @@ class EpisodeResult:
             "poured_ml": round(self.poured_ml, 3),
             "spilled_ml": round(self.spilled_ml, 3),
             "in_cup_ml": round(self.in_cup_ml, 3),
+            "scale_ml": None if self.scale_ml is None else round(self.scale_ml, 3),
             "particle_ml": round(self.particle_ml, 4),
             "particles": self.particles.to_dict(),
             "task_time_s": round(self.task_time_s, 3),
@@ -108,6 +110,11 @@ def format_result(r: EpisodeResult) -> str:
         f"({r.config.cup_xy[0]:.3f}, {r.config.cup_xy[1]:.3f}) m",
         f"poured {r.poured_ml:.1f} ml, spilled {r.spilled_ml:.1f} ml, left in cup "
         f"{r.in_cup_ml:.1f} ml ({r.particles.total} particles of {r.particle_ml:.2f} ml)",
+        *(
+            [f"the scale reads {r.scale_ml:.1f} ml (at {r.end_time_s:.2f} s)"]
+            if r.scale_ml is not None
+            else []
+        ),
         f"task time {r.task_time_s:.2f} s, success {r.success}"
         + ("" if r.pouring else f" (no pouring pattern: {r.segmentation.reason})"),
     ]
@@ -182,7 +189,14 @@ def run_episode(
         target_pos_m=tuple(float(v) for v in plant.target_pose()[1]),
         wall_time_s=time.perf_counter() - wall,
         end_time_s=plant.time_s,
+        scale_ml=_scale_ml(plant),
     )
+
+
+def _scale_ml(plant: PouringPlant) -> float | None:
+    """[ml] the scale's last reading as a volume of the scene's liquid, or None without one."""
+    kg = plant.sensors().scale_kg
+    return None if kg is None else kg / plant.liquid_density_kg_m3 * 1e6
 
 
 def load_bounds(path: str | Path) -> dict[str, object]:
