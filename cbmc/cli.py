@@ -183,6 +183,13 @@ def _solvers(args: argparse.Namespace) -> int:
     return 0
 
 
+def _containers(args: argparse.Namespace) -> int:
+    from cbmc.robots.containers import table_lines
+
+    print("\n".join(table_lines()))
+    return 0
+
+
 def _train(args: argparse.Namespace) -> int:
     from cbmc.runner.evaluation.evaluate import default_table, train
 
@@ -420,6 +427,10 @@ def build_parser() -> argparse.ArgumentParser:
     pour.set_defaults(run=_pour)
     solvers = commands.add_parser("solvers", help="list the QP backends available here")
     solvers.set_defaults(run=_solvers)
+    containers = commands.add_parser(
+        "containers", help="list the pouring containers (height, diameter, capacity, opening)"
+    )
+    containers.set_defaults(run=_containers)
     return parser
 
 
