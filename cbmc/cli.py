@@ -58,10 +58,11 @@ def _run(args: argparse.Namespace) -> int:
     from cbmc.motion_frame.compile import check_observed
     from cbmc.runner.episode import format_result, load_bounds, run_episode, scene_for_seed
 
+    kind = _scene_kind(args.scene)
     frame = load_motion_frame(args.frame)
     bounds = load_bounds(args.bounds) if args.bounds else {}
     frame = frame.bind(bounds, use_defaults=True)
-    config = scene_for_seed(args.seed, args.fill, kind=args.scene)
+    config = scene_for_seed(args.seed, args.fill, kind=kind)
     check_observed(frame, config.observed_frames)
     if args.record:
         from cbmc.robots.recording import EpisodeStore
@@ -118,8 +119,9 @@ def _view(args: argparse.Namespace) -> int:
     from cbmc.motion_frame import load_motion_frame
     from cbmc.runner.episode import format_result, run_episode, scene_for_seed
 
+    kind = _scene_kind(args.scene)
     frame = load_motion_frame(args.frame).bind({}, use_defaults=True)
-    config = scene_for_seed(args.seed, args.fill, kind=args.scene)
+    config = scene_for_seed(args.seed, args.fill, kind=kind)
     viewer = None
 
     def show(plant: object) -> None:
@@ -258,6 +260,19 @@ def _pour(args: argparse.Namespace) -> int:
 
 
 TABLE_HELP = "feature table CSV (default: the shipped demonstrations)"
+SCENE_HELP = "the scene kind: a name of cbmc.robots.scene.SCENE_KINDS, e.g. glass"
+
+
+def _scene_kind(name: str) -> str:
+    """``name`` if it is a scene kind; else the one-line error argparse would give. Checked
+    in the command, not by the parser: the registry imports MuJoCo, which must not load before
+    a command has chosen its OpenGL backend."""
+    from cbmc.robots.scene import SCENE_KINDS
+
+    if name not in SCENE_KINDS:
+        kinds = ", ".join(map(repr, SCENE_KINDS))
+        raise CbmcError(f"argument --scene: invalid choice: {name!r} (choose from {kinds})")
+    return name
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -268,9 +283,6 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from cbmc.robots.scene import SCENE_KINDS  # the one list of scene kinds
-
-    scenes = list(SCENE_KINDS)
     parser = OneLineParser(
         prog="cbmc", description="Constraint-based motion control learned from demonstrations."
     )
@@ -308,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--seed", type=arguments.seed, default=0, help="seed of the cup's start position"
     )
-    run.add_argument("--scene", choices=scenes, default="pancake")
+    run.add_argument("--scene", default="pancake", help=SCENE_HELP)
     run.add_argument(
         "--bounds",
         type=arguments.existing_file,
@@ -331,7 +343,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("frame", metavar="FRAME", type=arguments.existing_file)
     view.add_argument("--fill", type=arguments.fraction, default=0.5)
     view.add_argument("--seed", type=arguments.seed, default=0)
-    view.add_argument("--scene", choices=scenes, default="pancake")
+    view.add_argument("--scene", default="pancake", help=SCENE_HELP)
     view.add_argument("--solver", default=DEFAULT_SOLVER)
     view.set_defaults(run=_view)
     demos = commands.add_parser("demos", help="demonstrations: generate, feature tables")
