@@ -12,9 +12,11 @@ particle's volume is its sphere's own volume (``LiquidSpec.particle_ml``).
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -137,6 +139,26 @@ class ParticleClassifier:
         self._rest_speed2 = rest_speed**2
         self._rest_steps_needed = rest_time_steps
         self._target = target
+        self._target_motion: tuple[Any, ...] | None = None
+
+    @property
+    def target(self) -> TargetRegion:
+        return self._target
+
+    def move_target(
+        self,
+        center_xy: tuple[float, float],
+        origin: np.ndarray,
+        linear: np.ndarray,
+        angular: np.ndarray,
+        carrier: tuple[tuple[float, float], float],
+    ) -> None:
+        """A target that moves (a turntable): its region's centre now, and the motion of the
+        body that carries it (``origin`` [m], velocity there [m/s] and angular velocity
+        [rad/s], world) over the disk ``carrier`` ((centre xy, radius) [m]): a particle on
+        that disk rests when it is still relative to it."""
+        self._target = TargetRegion(center_xy, *dataclasses.astuple(self._target)[1:])
+        self._target_motion = (origin, linear, angular, carrier)
 
     def emit(self, index: int) -> None:
         """Particle ``index`` has left the cup."""
@@ -168,10 +190,6 @@ class ParticleClassifier:
             & (local[:, 2] >= self._cling_z[0])
             & (local[:, 2] <= self._cling_z[1])
         )
-        slow = np.einsum("ij,ij->i", velocities, velocities) <= self._rest_speed2
-        slow &= ~clinging
-        rest = self._rest_steps[active] = np.where(slow, self._rest_steps[active] + 1, 0)
-        resting = rest >= self._rest_steps_needed
         t = self._target
         dx, dy = positions[:, 0] - t.center_xy[0], positions[:, 1] - t.center_xy[1]
         on_target = (
@@ -179,6 +197,19 @@ class ParticleClassifier:
             & (positions[:, 2] >= t.z_min)
             & (positions[:, 2] <= t.z_max)
         )
+        if self._target_motion is not None:
+            origin, linear, angular, ((cx, cy), radius) = self._target_motion
+            on = (positions[:, 0] - cx) ** 2 + (positions[:, 1] - cy) ** 2 <= radius * radius
+            if on.any():  # still relative to the disk that carries them
+                velocities = velocities.copy()
+                lx, ly, lz = (positions[on] - origin).T
+                wx, wy, wz = angular  # omega x lever, written out (np.cross: slow on few)
+                moved = np.stack([wy * lz - wz * ly, wz * lx - wx * lz, wx * ly - wy * lx], 1)
+                velocities[on] -= linear + moved
+        slow = np.einsum("ij,ij->i", velocities, velocities) <= self._rest_speed2
+        slow &= ~clinging
+        rest = self._rest_steps[active] = np.where(slow, self._rest_steps[active] + 1, 0)
+        resting = rest >= self._rest_steps_needed
         new = np.full(len(active), ParticleState.IN_FLIGHT, dtype=np.int8)
         new[resting & on_target] = ParticleState.POURED
         new[resting & ~on_target] = ParticleState.SPILLED

@@ -82,6 +82,15 @@ class PouringPlant:
         self._particle_body = m.geom_bodyid[self._particle_geom].copy()
         self._cup_site = m.site(CUP_FRAME).id
         self._target_site = m.site(scene.target_name).id
+        self._target_body = int(m.site_bodyid[self._target_site])
+        self._target_moves = bool(m.body_weldid[self._target_body] != 0)  # not fixed: it moves
+        self._target_twist = np.zeros(6)  # MuJoCo's [omega; v] of the target's body
+        # a turntable (scene kind "turntable"): its servo's actuator and its hinge's dof
+        self._turntable = (
+            (m.actuator("turntable").id, int(m.joint("turntable").dofadr[0]))
+            if _has(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "turntable")
+            else None
+        )
         self._sensor = {
             name: (m.sensor(name).adr[0], m.sensor(name).dim[0])
             for name in ("wrist-force", "wrist-torque", "scale-force")
@@ -133,6 +142,9 @@ class PouringPlant:
         mujoco.mj_resetData(self.model, d)
         d.qpos[self._arm_qpos] = self.scene.q0
         d.act[self._actuators] = self.scene.q0  # the servos hold the start configuration
+        if self._turntable is not None:  # turning at its speed from the start
+            actuator, dof = self._turntable
+            d.ctrl[actuator] = d.qvel[dof] = self.scene.config.turntable_speed
         mujoco.mj_forward(self.model, d)
         rotation = d.site_xmat[self._target_site].reshape(3, 3).copy()
         position = d.site_xpos[self._target_site].copy()
@@ -193,9 +205,15 @@ class PouringPlant:
 
     # -- measurements ---------------------------------------------------------------------------
     @property
+    def target_moves(self) -> bool:
+        """True when the target is not fixed in the world (the turntable's maker): its pose
+        must be read every cycle."""
+        return self._target_moves
+
+    @property
     def target_region(self) -> TargetRegion:
-        """Where resting particles count as poured (world frame [m])."""
-        return self._target_region
+        """Where resting particles count as poured (world frame [m]), this step."""
+        return self.classifier.target
 
     @property
     def time_s(self) -> float:
@@ -358,6 +376,8 @@ class PouringPlant:
         self.reservoir.step(pose[0], pose[1], self._step_twist(), self.dt, self._release_if_room)
         d, classifier = self.data, self.classifier
         active = np.flatnonzero(classifier.state == ParticleState.IN_FLIGHT)
+        if self._target_moves:
+            self._follow_target()
         if len(active):
             positions = self.particle_positions()[active]
             velocities = self.particle_velocities()[active]
@@ -372,6 +392,20 @@ class PouringPlant:
             self._collides(back, False)
             self.reservoir.absorb(len(back))
         self._set_liquid_mass()
+
+    def _follow_target(self) -> None:
+        """The poured region and the surface motion of a target that moves, this step."""
+        d, body, twist = self.data, self._target_body, self._target_twist
+        mujoco.mj_objectVelocity(self.model, d, _BODY, body, twist, 0)
+        center = d.site_xpos[self._target_site]
+        cfg = self.scene.config
+        self.classifier.move_target(
+            (float(center[0]), float(center[1])),
+            d.xpos[body],
+            twist[3:],
+            twist[:3],
+            (cfg.turntable_xy, cfg.turntable_radius),
+        )
 
     def _release_if_room(self, position: np.ndarray, velocity: np.ndarray) -> bool:
         """Release a particle at ``position`` [m] unless liquid already stands there: a
@@ -464,6 +498,7 @@ class PouringPlant:
 
 
 _SITE = mujoco.mjtObj.mjOBJ_SITE
+_BODY = mujoco.mjtObj.mjOBJ_BODY
 _STREAM_SPEED2 = 0.03**2  # [m^2/s^2] slower: liquid standing (the classifier's rest speed)
 
 

@@ -99,7 +99,7 @@ class SceneKind:
 class SceneConfig:
     """What varies between episodes: the scene kind, the fill, the cup's start position."""
 
-    kind: str = "pancake"  # a name of SCENE_KINDS: "pancake" | "glass"
+    kind: str = "pancake"  # a name of SCENE_KINDS: "pancake" | "glass" | "turntable"
     fill: float = 0.5  # liquid volume / the cup's capacity
     cup_xy: tuple[float, float] = (0.45, -0.2)  # [m] start position of the cup on the table
     target_xy: tuple[float, float] = (0.55, 0.15)  # [m] maker or glass centre
@@ -107,6 +107,12 @@ class SceneConfig:
     maker_height: float = 0.02
     glass_radius: float = 0.04
     glass_height: float = 0.12
+    # the turntable scene (paper 003): the maker rides, at target_xy at the start, on a
+    # table turning about turntable_xy at turntable_speed [rad/s] (counter-clockwise seen
+    # from above)
+    turntable_xy: tuple[float, float] = (0.65, 0.15)
+    turntable_radius: float = 0.2
+    turntable_speed: float = 0.3
     cup: CupGeometry = field(default_factory=CupGeometry)
     liquid: LiquidSpec | None = None  # None: the scene kind's liquid
     seed: int = 0  # the noise of the sensors and of where the liquid leaves the lip
@@ -404,11 +410,75 @@ def _glass_region(config: SceneConfig) -> TargetRegion:
     return TargetRegion(config.target_xy, config.glass_radius, bottom, bottom + config.glass_height)
 
 
+TURNTABLE_TOP_M = 0.01
+"""Height of the turntable's top, on which the maker rides [m]."""
+
+
+def _add_turntable(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    """The maker on a turntable (paper 003's moving target): a disk on a hinge about the
+    vertical through ``turntable_xy``, held at ``turntable_speed`` by a velocity servo."""
+    cx, cy = config.turntable_xy
+    tx, ty = config.target_xy
+    table = spec.worldbody.add_body(name="turntable", pos=[cx, cy, TABLE_TOP_M])
+    table.sleep = mujoco.mjtSleepPolicy.mjSLEEP_NEVER  # it turns all the time
+    table.add_joint(name="turntable", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+    disk = table.add_geom(
+        name="turntable",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[config.turntable_radius, TURNTABLE_TOP_M / 2, 0],
+        pos=[0, 0, TURNTABLE_TOP_M / 2],
+        rgba=[0.45, 0.45, 0.5, 1],
+        mass=2.0,
+    )
+    disk.priority, disk.condim, disk.friction = 2, 3, [1.0, 0.005, 0.0001]
+    disk.solref = list(STIFF_SOLREF)
+    name = SCENE_KINDS["turntable"].frame
+    maker = table.add_body(name=name, pos=[tx - cx, ty - cy, TURNTABLE_TOP_M])
+    plate = maker.add_geom(
+        name=name,
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        size=[config.maker_radius, config.maker_height / 2, 0],
+        pos=[0, 0, config.maker_height / 2],
+        rgba=[0.2, 0.2, 0.22, 1],
+        mass=1.0,
+    )
+    plate.priority, plate.condim, plate.friction = 3, 3, [1.5, 0.01, 0.001]
+    plate.solref = list(STIFF_SOLREF)
+    maker.add_site(name=name, pos=[0, 0, config.maker_height])
+    spec.add_actuator(
+        name="turntable",
+        target="turntable",
+        trntype=mujoco.mjtTrn.mjTRN_JOINT,
+        gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+        biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        gainprm=[50.0] + [0.0] * 9,
+        biasprm=[0.0, 0.0, -50.0] + [0.0] * 7,  # force = 50 (ctrl - qvel): a velocity servo
+    )
+
+
+def _turntable_region(config: SceneConfig) -> TargetRegion:
+    """The maker's disk where it starts; ``PouringPlant`` moves it with the maker."""
+    top = TABLE_TOP_M + TURNTABLE_TOP_M + config.maker_height
+    return TargetRegion(config.target_xy, config.maker_radius, top - 0.005, top + 0.1)
+
+
+def _turntable_surfaces(config: SceneConfig) -> list[Surface]:
+    return [(TABLE_TOP_M + TURNTABLE_TOP_M, config.turntable_xy, config.turntable_radius)]
+
+
 SCENE_KINDS: dict[str, SceneKind] = {
     kind.name: kind
     for kind in (
         SceneKind("pancake", "pancakemaker", "batter", _add_maker, _maker_region, _maker_surfaces),
         SceneKind("glass", "glass", "water", _add_glass, _glass_region, lambda config: []),
+        SceneKind(
+            "turntable",
+            "pancakemaker",
+            "batter",
+            _add_turntable,
+            _turntable_region,
+            _turntable_surfaces,
+        ),
     )
 }
 """The scene kinds by name (``SceneConfig.kind``)."""

@@ -345,3 +345,50 @@ def test_the_glass_frame_is_refused_in_the_pancake_scene(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1
     assert "object 'glass' is not in this scene; the scene has: pancakemaker" in err[0]
+
+
+def test_the_turntable_carries_the_maker_round_and_what_rests_on_it_is_poured():
+    """Paper 003's moving target: the maker turns about the turntable's centre at the set
+    speed; liquid that lands on it comes to rest *on it* (relative to the turning disk),
+    counts as poured and rides round with it."""
+    config = SceneConfig(kind="turntable", fill=0.2, cup_xy=(0.45, -0.2))
+    plant = PouringPlant(build_scene(config))
+    assert plant.target_moves
+    centre = np.array(config.turntable_xy)
+    start = plant.target_pose()[1][:2] - centre
+    above = plant.target_pose()[1] + np.array([0.0, 0.0, 0.02])
+    drops = above + np.array([[0.0, 0.0, 0.0], [0.03, 0.0, 0.0], [0.0, 0.03, 0.0]])
+    plant.release_particles(drops)
+    for _ in range(1500):
+        plant.step(np.zeros(7))
+    now = plant.target_pose()[1][:2] - centre
+    turned = math.atan2(start[0] * now[1] - start[1] * now[0], start @ now)
+    assert turned == pytest.approx(1.5 * config.turntable_speed, rel=0.01)
+    assert np.linalg.norm(now) == pytest.approx(np.linalg.norm(start), abs=1e-9)
+    counts = plant.counts()
+    assert counts.poured == 3 and counts.spilled == 0 and counts.in_flight == 0
+    maker = plant.target_pose()[1][:2]
+    poured = plant.particle_positions()[plant.classifier.state == ParticleState.POURED]
+    assert np.all(np.linalg.norm(poured[:, :2] - maker, axis=1) < config.maker_radius)
+    assert plant.target_region.center_xy == pytest.approx(tuple(maker), abs=1e-9)
+
+
+def test_the_controller_follows_the_turning_maker():
+    """The target's pose is observed every cycle: in phase 1 of pour.yaml the cup keeps its
+    place behind the maker while the maker moves (it cannot stand still, so the phase does
+    not converge: a moving target needs its own end condition)."""
+    config = SceneConfig(kind="turntable", fill=0.2, cup_xy=(0.45, -0.2))
+    frame = load_motion_frame(POUR).bind({}, use_defaults=True)
+    offsets = []
+
+    def record(plant, command):
+        if plant.steps >= 2500 and plant.steps % 100 == 0:
+            offsets.append(plant.cup_pose()[1][:2] - plant.target_pose()[1][:2])
+
+    result = run_episode(frame, config, max_time_s=5.0, settle_s=0.0, recorder=record)
+    assert result.failed_cycles == 0 and result.timeline[0].ended_by is None
+    offsets = np.array(offsets)
+    # phase 1 asks x in [-0.07, -0.04], y in [-0.02, 0.02] of the maker: within 2 cm of that
+    # while the maker moves at 3 cm/s
+    assert np.all(offsets[:, 0] > -0.09) and np.all(offsets[:, 0] < -0.02)
+    assert np.all(np.abs(offsets[:, 1]) < 0.04)

@@ -8,7 +8,7 @@ liquid in flight lands before the particles are counted.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -142,6 +142,25 @@ def scene_for_seed(seed: int, fill: float, kind: str = "pancake") -> SceneConfig
     return SceneConfig(kind=kind, fill=fill, cup_xy=random_cup_xy(rng), seed=seed)
 
 
+class TargetFrames(Mapping[str, Pose]):
+    """The scene's target frame, posed anew at every lookup: what the controller observes of
+    a target that moves (the turntable's maker), once per cycle."""
+
+    def __init__(self, plant: PouringPlant) -> None:
+        self._plant, self._name = plant, plant.scene.target_name
+
+    def __getitem__(self, name: str) -> Pose:
+        if name != self._name:
+            raise KeyError(name)
+        return Pose(*self._plant.target_pose())
+
+    def __iter__(self) -> Iterator[str]:
+        return iter((self._name,))
+
+    def __len__(self) -> int:
+        return 1
+
+
 def run_episode(
     frame: MotionFrame,
     config: SceneConfig,
@@ -165,7 +184,11 @@ def run_episode(
     plant = PouringPlant(build_scene(config, arm=arm))
     phases = compile_motion_frame(frame, arm, solver=solver, dt=plant.dt)
     sequencer = PhaseSequencer(phases, plant.dt)
-    frames = {plant.scene.target_name: Pose(*plant.target_pose())}  # fixed to the world
+    frames: Mapping[str, Pose] = (
+        TargetFrames(plant)
+        if plant.target_moves
+        else {plant.scene.target_name: Pose(*plant.target_pose())}  # fixed to the world
+    )
     outcome = run_loop(
         plant,
         sequencer,
