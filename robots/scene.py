@@ -333,21 +333,29 @@ def _quat(rotation: np.ndarray) -> list[float]:
 
 
 # -- the scene kinds -------------------------------------------------------------------------
-def _add_maker(spec: mujoco.MjSpec, config: SceneConfig) -> None:
-    """Paper 002's pancake maker: a hot plate (a cylinder) on the table."""
-    tx, ty = config.target_xy
-    name = SCENE_KINDS["pancake"].frame
-    maker = spec.worldbody.add_body(name=name, pos=[tx, ty, TABLE_TOP_M])
+def _maker(
+    parent: mujoco.MjsBody, name: str, pos: list[float], config: SceneConfig, **mass: float
+) -> None:
+    """Paper 002's pancake maker, a hot plate (a cylinder), as a body of ``parent`` at
+    ``pos``; its site ``name`` is the plate's top centre."""
+    maker = parent.add_body(name=name, pos=pos)
     plate = maker.add_geom(
         name=name,
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
         size=[config.maker_radius, config.maker_height / 2, 0],
         pos=[0, 0, config.maker_height / 2],
         rgba=[0.2, 0.2, 0.22, 1],
+        **mass,
     )
     plate.priority, plate.condim, plate.friction = 3, 3, [1.5, 0.01, 0.001]
     plate.solref = list(STIFF_SOLREF)
     maker.add_site(name=name, pos=[0, 0, config.maker_height])
+
+
+def _add_maker(spec: mujoco.MjSpec, config: SceneConfig) -> None:
+    """The maker on the table."""
+    tx, ty = config.target_xy
+    _maker(spec.worldbody, SCENE_KINDS["pancake"].frame, [tx, ty, TABLE_TOP_M], config)
 
 
 def _maker_region(config: SceneConfig) -> TargetRegion:
@@ -433,18 +441,7 @@ def _add_turntable(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     disk.priority, disk.condim, disk.friction = 2, 3, [1.0, 0.005, 0.0001]
     disk.solref = list(STIFF_SOLREF)
     name = SCENE_KINDS["turntable"].frame
-    maker = table.add_body(name=name, pos=[tx - cx, ty - cy, TURNTABLE_TOP_M])
-    plate = maker.add_geom(
-        name=name,
-        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[config.maker_radius, config.maker_height / 2, 0],
-        pos=[0, 0, config.maker_height / 2],
-        rgba=[0.2, 0.2, 0.22, 1],
-        mass=1.0,
-    )
-    plate.priority, plate.condim, plate.friction = 3, 3, [1.5, 0.01, 0.001]
-    plate.solref = list(STIFF_SOLREF)
-    maker.add_site(name=name, pos=[0, 0, config.maker_height])
+    _maker(table, name, [tx - cx, ty - cy, TURNTABLE_TOP_M], config, mass=1.0)
     spec.add_actuator(
         name="turntable",
         target="turntable",
