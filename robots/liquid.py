@@ -12,10 +12,9 @@ particle's volume is its sphere's own volume (``LiquidSpec.particle_ml``).
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -157,7 +156,7 @@ class ParticleClassifier:
         body that carries it (``origin`` [m], velocity there [m/s] and angular velocity
         [rad/s], world) over the disk ``carrier`` ((centre xy, radius) [m]): a particle on
         that disk rests when it is still relative to it."""
-        self._target = TargetRegion(center_xy, *dataclasses.astuple(self._target)[1:])
+        self._target = replace(self._target, center_xy=center_xy)
         self._target_motion = (origin, linear, angular, carrier)
 
     def emit(self, index: int) -> None:
