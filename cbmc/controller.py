@@ -146,7 +146,7 @@ class PhaseController:
     fused: evaluate the task rows, bounds and guard in one compiled pass (``FusedRows``,
         ``cycle_kernels``) when every row is a world component of points on one model
         frame (paper 002's rows are); False (or rows of another kind) keeps the per-row
-        NumPy path, which gives the same command (to ~1e-15) and is easier to step through.
+        NumPy path: the same QP to rounding (tests/test_fused_rows.py), easier to step through.
         ``fused_rows`` is the plan in use, or None.
     """
 
@@ -540,7 +540,7 @@ class PhaseController:
             model.update(q)
             rotation, origin = model.frame_pose(fused.frame)
             jacobian = model.frame_jacobian(fused.frame)
-            limits = self._limits_jacobian() if self._limits_frame else jacobian
+            limits = model.frame_jacobian(self._limits_frame) if self._limits_frame else jacobian
             code = self._kernel_rows(
                 q,
                 rotation,
@@ -586,9 +586,6 @@ class PhaseController:
         self.status = ControllerStatus.OK
         self._ok_cycles += 1
         return c_dot, ControllerStatus.OK
-
-    def _limits_jacobian(self) -> np.ndarray:
-        return self.model.frame_jacobian(self._limits_frame)
 
     def _fill_per_row(self, q: np.ndarray, frames: Mapping[str, Pose]) -> str | None:
         """The per-row path: the task stack, then the bounds in NumPy; why the observation

@@ -82,9 +82,15 @@ class PouringPlant:
         self._particle_body = m.geom_bodyid[self._particle_geom].copy()
         self._cup_site = m.site(CUP_FRAME).id
         self._target_site = m.site(scene.target_name).id
-        self._target_body = int(m.site_bodyid[self._target_site])
-        self._target_moves = bool(m.body_weldid[self._target_body] != 0)  # not fixed: it moves
-        self._target_twist = np.zeros(6)  # MuJoCo's [omega; v] of the target's body
+        # the body the target is welded to: the world (it stays), or one that moves it (the
+        # turntable's disk, whose reach is where liquid rides along)
+        self._carrier = int(m.body_weldid[m.site_bodyid[self._target_site]])
+        self._target_moves = self._carrier != 0
+        self._carrier_reach = max(
+            (float(m.geom_rbound[g]) for g in range(m.ngeom) if m.geom_bodyid[g] == self._carrier),
+            default=0.0,
+        )
+        self._carrier_twist = np.zeros(6)  # MuJoCo's [omega; v] of the carrier
         # a turntable (scene kind "turntable"): its servo's actuator and its hinge's dof
         self._turntable = (
             (m.actuator("turntable").id, int(m.joint("turntable").dofadr[0]))
@@ -146,10 +152,6 @@ class PouringPlant:
             actuator, dof = self._turntable
             d.ctrl[actuator] = d.qvel[dof] = self.scene.config.turntable_speed
         mujoco.mj_forward(self.model, d)
-        rotation = d.site_xmat[self._target_site].reshape(3, 3).copy()
-        position = d.site_xpos[self._target_site].copy()
-        rotation.flags.writeable = position.flags.writeable = False
-        self._target_pose = (rotation, position)
         cfg = self.scene.config
         self.classifier = ParticleClassifier(
             self.n_particles,
@@ -394,17 +396,17 @@ class PouringPlant:
         self._set_liquid_mass()
 
     def _follow_target(self) -> None:
-        """The poured region and the surface motion of a target that moves, this step."""
-        d, body, twist = self.data, self._target_body, self._target_twist
+        """The poured region and the motion of the body that carries a moving target, this
+        step (liquid within that body's reach is at rest when it moves with it)."""
+        d, body, twist = self.data, self._carrier, self._carrier_twist
         mujoco.mj_objectVelocity(self.model, d, _BODY, body, twist, 0)
-        center = d.site_xpos[self._target_site]
-        cfg = self.scene.config
+        center, origin = d.site_xpos[self._target_site], d.xpos[body]
         self.classifier.move_target(
             (float(center[0]), float(center[1])),
-            d.xpos[body],
+            origin,
             twist[3:],
             twist[:3],
-            (cfg.turntable_xy, cfg.turntable_radius),
+            ((float(origin[0]), float(origin[1])), self._carrier_reach),
         )
 
     def _release_if_room(self, position: np.ndarray, velocity: np.ndarray) -> bool:

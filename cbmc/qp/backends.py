@@ -96,7 +96,6 @@ class OsqpBackend(QPBackend):
             P=p_matrix, q=np.zeros(qp.n), A=a_matrix, l=qp.lower, u=qp.upper, **settings
         )
         self._solver = self._osqp._solver  # native object: skips the wrapper's per-call cost
-        self._m = m
         status = osqp.SolverStatus
         self._ok = (int(status.OSQP_SOLVED), int(status.OSQP_SOLVED_INACCURATE))
         self._infeasible = (
@@ -107,7 +106,7 @@ class OsqpBackend(QPBackend):
 
     def solve(self) -> tuple[np.ndarray | None, SolveOutcome]:
         qp, solver = self.qp, self._solver
-        self._columns[:, 1:] = qp.A[:, : self._m].T
+        self._columns[:, 1:] = qp.A[:, : qp.m].T
         solver.update_data_vec(q=None, l=qp.lower, u=qp.upper)
         solver.update_data_mat(P_x=None, P_i=None, A_x=self._data, A_i=None)
         solver.solve()
