@@ -40,7 +40,7 @@ def main() -> None:
     liquid = LIQUIDS[args.liquid] if args.liquid else None
     base = SceneConfig(liquid=liquid)
     result: dict[str, Any] = {
-        "cup": {"radius_m": base.cup.radius, "height_m": base.cup.height - base.cup.floor},
+        "cup": {"radius_m": base.cup.lip_radius_m, "height_m": base.cup.inner_height_m},
         "liquid": base.liquid_spec.name,
         "particle_ml": round(base.liquid_spec.particle_ml, 4),
         "rate_deg_s": args.rate_deg_s,

@@ -24,7 +24,15 @@ from cbmc.robots.level_surface import RevolutionProfile
 
 PROFILE_SLICES = 216
 """Slices of every container's profile (paper 002's cup: 0.48 mm each)."""
-GROUPS = ("training", "similar", "novel")
+DEFAULT_CONTAINER = "paper002-cup"
+"""What a scene holds unless told otherwise: paper 002's cup."""
+GROUPS = ("training", "similar", "novel", "receiving")
+"""``receiving``: a container poured into (the glass on the scale), not one to pour from."""
+WALL_BOXES = 16
+"""Thin boxes around the axis per band of the wall (the MuJoCo scene's walls)."""
+LOWEST_GRASP_M = 0.04
+"""The hand grasps no lower than this above the container's bottom: its fingers and palm
+stay clear of the table while the container stands on it [m]."""
 
 
 @dataclass(frozen=True)
@@ -92,6 +100,95 @@ class Container:
         """[m^3] what it holds upright, to the lip (its profile's)."""
         return self.profile().capacity_m3
 
+    @property
+    def lip_radius_m(self) -> float:
+        """[m] the inner radius of the lip."""
+        return float(self.wall[-1][1])
+
+    def wall_bands(self) -> list[WallBand]:
+        """The wall as one band per pair of neighbouring (z, r) points, in container axes
+        (origin at the outer bottom centre, z along the axis): each a ring of ``WALL_BOXES``
+        boxes ``wall_m`` thick on the outside of the inner wall. The lowest band reaches
+        down to the bottom, inner joints overlap by half a wall, the lip is exact."""
+        bands = []
+        last = len(self.wall) - 2
+        for k, ((z0, r0), (z1, r1)) in enumerate(zip(self.wall, self.wall[1:], strict=False)):
+            z0, z1 = z0 + self.floor_m, z1 + self.floor_m
+            length = math.hypot(z1 - z0, r1 - r0)
+            dz, dr = (z1 - z0) / length, (r1 - r0) / length  # along the wall, upwards
+            below = self.floor_m if k == 0 else 0.5 * self.wall_m  # extend into the floor
+            above = 0.0 if k == last else 0.5 * self.wall_m
+            mid = 0.5 * (length + above - below)  # the box's centre along the wall
+            # centre: on the inner wall at ``mid``, then half a wall outwards (normal (dz, -dr))
+            z = z0 + dz * mid - dr * 0.5 * self.wall_m
+            r = r0 + dr * mid + dz * 0.5 * self.wall_m
+            half_width = (max(r0, r1) + self.wall_m) * math.tan(math.pi / WALL_BOXES) + 0.001
+            bands.append(
+                WallBand(r, z, 0.5 * (length + above + below), half_width, math.atan2(dr, dz))
+            )
+        return bands
+
+    @property
+    def bottom_radius_m(self) -> float:
+        """[m] the outer radius at the bottom (the floor disk's)."""
+        return float(self.wall[0][1]) + self.wall_m
+
+    @property
+    def outer_radius_m(self) -> float:
+        """[m] the widest outer radius (inner radius + wall)."""
+        return 0.5 * self.diameter_m + self.wall_m
+
+    @property
+    def lip_reach_m(self) -> float:
+        """[m] how far from the axis the lip's wall boxes reach (a box's outer corner):
+        where the liquid leaves over the lip."""
+        band = self.wall_bands()[-1]
+        return math.hypot(self.lip_radius_m + self.wall_m, band.half_width_m)
+
+    @property
+    def reach_m(self) -> float:
+        """[m] how far from the axis any wall box reaches."""
+        return max(
+            math.hypot(b.radius_m + 0.5 * self.wall_m, b.half_width_m) for b in self.wall_bands()
+        )
+
+    @property
+    def grasp_height_m(self) -> float:
+        """[m] where the hand holds it, above its bottom: half its height, or half the way to
+        a bottle's shoulder (where the wall first narrows under 90 % of the widest radius
+        above it), never under ``LOWEST_GRASP_M``."""
+        widest = max(range(len(self.wall)), key=lambda i: self.wall[i][1])
+        shoulder = self.inner_height_m
+        for (z0, r0), (z1, r1) in zip(self.wall[widest:], self.wall[widest + 1 :], strict=False):
+            limit = 0.9 * self.wall[widest][1]
+            if r1 < limit:
+                shoulder = z0 + (z1 - z0) * (r0 - limit) / (r0 - r1)
+                break
+        body = shoulder + self.floor_m
+        return max(LOWEST_GRASP_M, min(0.5 * self.height_m, 0.5 * body))
+
+    @property
+    def grasp_offset_m(self) -> tuple[float, float]:
+        """Where the container sits in the hand: (height of the grasp above its bottom,
+        distance of its axis from the TCP) [m]. The TCP, between the fingertips, touches
+        the outer wall at the grasp height: no wall inside the hand."""
+        z = self.grasp_height_m
+        inner = float(self.radius_at(max(0.0, z - self.floor_m)))
+        return z, inner + self.wall_m
+
+
+@dataclass(frozen=True)
+class WallBand:
+    """One band of a container's wall: a ring of boxes whose centres lie at ``radius_m``
+    from the axis and ``z_m`` above the bottom [m]; each box ``half_length_m`` along the
+    wall, ``half_width_m`` around it, leaning ``lean_rad`` outwards from vertical."""
+
+    radius_m: float
+    z_m: float
+    half_length_m: float
+    half_width_m: float
+    lean_rad: float
+
 
 def _cylinder(radius: float, height: float) -> tuple[tuple[float, float], ...]:
     return ((0.0, radius), (height, radius))
@@ -146,7 +243,13 @@ CONTAINERS: dict[str, Container] = {
         Container("measuring-cup", "novel", _cylinder(0.065, 0.082), "13 cm wide, low"),
     )
 }
-"""The named containers (``CONTAINERS[name]``), in the three groups of ``GROUPS``."""
+"""The named pouring containers (``CONTAINERS[name]``), in the first three groups of
+``GROUPS``."""
+
+GLASS = Container(
+    "glass", "receiving", _cylinder(0.04, 0.116), "the glass on the scale", 0.003, 0.004, 0.15
+)
+"""The glass the glass scene pours into (radius 4 cm, 12 cm high)."""
 
 
 def container(name: str) -> Container:

@@ -142,9 +142,12 @@ class LevelSurface:
         ]
         self._lip_r, self._lip_z = profile.lip_radius_m, profile.height_m
         lips = np.array([self.lip_low_m(t) for t in self.thetas])
+        # the container's own slices only: beyond 90 deg the extension past the lip lies
+        # below it, and what stands there is outside the container
+        own = len(profile.heights) - 1
         self.below_lip = np.array(
             [
-                _below_plane(mid, dz, radii, t, lips[i : i + 1])[0][0]
+                _below_plane(mid[:own], dz[:own], radii[:own], t, lips[i : i + 1])[0][0]
                 for i, t in enumerate(self.thetas)
             ]
         )

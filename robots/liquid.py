@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -111,17 +112,16 @@ class ParticleClassifier:
     """Per-step classification of the N particles that have left the cup (vectorised over
     those only: the parked ones are in the cup by definition).
 
-    ``cup_radius``, ``floor``, ``cup_height``: the cup's inner cylinder [m] (cup axes); an
-    emitted particle whose centre enters it falls back into the liquid (``update`` returns
-    it). One that clings to the cup's outside (within ``cling_m`` of its outer radius
-    ``outer_radius``) is still in flight: only what rests off the cup has landed."""
+    ``inner_wall``: the cup's inner wall as (z, r) points [m] in cup axes, from the inner
+    floor to the lip (radius linear between them); an emitted particle whose centre enters
+    the space it encloses falls back into the liquid (``update`` returns it). One that clings
+    to the cup's outside (within ``cling_m`` of its outer radius ``outer_radius``) is still
+    in flight: only what rests off the cup has landed."""
 
     def __init__(
         self,
         n: int,
-        cup_radius: float,
-        floor: float,
-        cup_height: float,
+        inner_wall: Sequence[tuple[float, float]],
         target: TargetRegion,
         outer_radius: float | None = None,
         cling_m: float = 0.0,
@@ -130,9 +130,12 @@ class ParticleClassifier:
     ) -> None:
         self.state = np.full(n, ParticleState.IN_CUP, dtype=np.int8)
         self._rest_steps = np.zeros(n, dtype=np.int32)
-        self._cup_r2 = cup_radius**2
-        self._cup_z = (floor, cup_height)
-        reach = (outer_radius if outer_radius is not None else cup_radius) + cling_m
+        z, r = (np.array(column, dtype=float) for column in zip(*inner_wall, strict=True))
+        self._wall_z, self._wall_r = z, r
+        self._cylinder_r2 = float(r[0]) ** 2 if np.all(r == r[0]) else None  # the fast case
+        self._cup_z = (float(z[0]), float(z[-1]))
+        cup_height = self._cup_z[1]
+        reach = (outer_radius if outer_radius is not None else float(r.max())) + cling_m
         self._cling_r2 = reach**2
         self._cling_z = (-cling_m, cup_height + cling_m)
         self._rest_speed2 = rest_speed**2
@@ -179,10 +182,12 @@ class ParticleClassifier:
             return active
         local = (positions - cup_origin) @ cup_rotation
         radial2 = local[:, 0] ** 2 + local[:, 1] ** 2
+        if self._cylinder_r2 is not None:
+            wall_r2: np.ndarray | float = self._cylinder_r2
+        else:
+            wall_r2 = np.interp(local[:, 2], self._wall_z, self._wall_r) ** 2
         in_cup = (
-            (radial2 <= self._cup_r2)
-            & (local[:, 2] >= self._cup_z[0])
-            & (local[:, 2] <= self._cup_z[1])
+            (radial2 <= wall_r2) & (local[:, 2] >= self._cup_z[0]) & (local[:, 2] <= self._cup_z[1])
         )
         clinging = (
             (radial2 <= self._cling_r2)

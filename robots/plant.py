@@ -131,9 +131,11 @@ class PouringPlant:
         self._liquid_chain = np.array(chain)  # its subtree masses follow its mass
         self._min_gap2 = (2.0 * self.liquid.particle_radius_m) ** 2
         self._particle_z_force = self.liquid.particle_mass_kg * -float(m.opt.gravity[2])
-        self._cup_outer_radius = cfg.cup.radius + cfg.cup.wall
-        self._cup_radius2 = cfg.cup.radius**2
-        self._cup_height = cfg.cup.height
+        cup = cfg.cup
+        self._cup_bottom_radius = cup.bottom_radius_m  # outer, at its bottom and its lip [m]
+        self._cup_lip_radius = cup.lip_radius_m + cup.wall_m
+        self._cup_radius2 = (0.5 * cup.diameter_m) ** 2
+        self._cup_height = cup.height_m
         self._surfaces: list[Surface] = [(TABLE_TOP_M, (0.0, 0.0), None)]
         self._surfaces += cfg.scene_kind.surfaces(cfg)
         self.capacity_m3 = cfg.cup.capacity_m3
@@ -153,25 +155,24 @@ class PouringPlant:
             d.ctrl[actuator] = d.qvel[dof] = self.scene.config.turntable_speed
         mujoco.mj_forward(self.model, d)
         cfg = self.scene.config
+        cup = cfg.cup
         self.classifier = ParticleClassifier(
             self.n_particles,
-            cfg.cup.radius,
-            cfg.cup.floor,
-            cfg.cup.height,
+            tuple((z + cup.floor_m, r) for z, r in cup.wall),
             self._target_region,
-            outer_radius=self._cup_outer_radius,
+            outer_radius=cup.reach_m,
             cling_m=2.5 * self.liquid.particle_radius_m,
         )
         liquid = self.liquid
         self.reservoir = Reservoir(
-            cfg.cup.profile(),
-            cfg.cup.floor,
+            cup.profile(),
+            cup.floor_m,
             self.n_particles,
             liquid.particle_volume_m3,
             liquid.density_kg_m3,
             liquid.viscosity_pa_s,
             liquid.discharge_coefficient,
-            cfg.cup.outer_reach_m,
+            cup.lip_reach_m,
             liquid.particle_radius_m,
             self.gravity_m_s2,
             np.random.default_rng([cfg.seed, 1]),
@@ -268,10 +269,11 @@ class PouringPlant:
         ``pose``: the cup pose if already read this step."""
         rotation, origin = pose if pose is not None else self.cup_pose()
         axis = rotation[:, 2]
-        spread = self._cup_outer_radius * math.sqrt(max(0.0, 1.0 - axis[2] ** 2))
-        bottom = origin[2] - spread
-        top = origin[2] + self._cup_height * axis[2] - spread
+        sine = math.sqrt(max(0.0, 1.0 - axis[2] ** 2))
+        bottom = origin[2] - self._cup_bottom_radius * sine
+        top = origin[2] + self._cup_height * axis[2] - self._cup_lip_radius * sine
         lowest = min(bottom, top)
+        spread = max(self._cup_bottom_radius, self._cup_lip_radius) * sine
         for height, centre, radius in self._surfaces:
             if radius is not None and math.dist(origin[:2], centre) > radius + spread:
                 continue

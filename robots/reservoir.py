@@ -10,7 +10,10 @@ spilling and the scale stay physics. Each element ds of the lip under a local he
     q_viscous  = rho g h^3 / (3 mu)               (gravity film of a viscous liquid)
     q = q_inertial q_viscous / (q_inertial + q_viscous)   (the slower one governs)
 
-so water follows the weir and a batter the film law. The volume in the container is whole
+so water follows the weir and a batter the film law. A container turned over faster than
+it could flow out (its level below the whole lip: nothing of the liquid lies inside it below
+the lip) empties through its opening as an orifice: Q = C_d pi r_lip^2 sqrt(2 g d), d the
+depth of the liquid hanging past the lip. The volume in the container is whole
 particles (``in_cup``) less the outflow not yet emitted (``pending_m3``, under one particle):
 the counts of the ground truth stay integers and are conserved exactly, while the mass the
 wrist feels (``mass_kg``, ``com_local``) decreases smoothly. The surface is level to gravity:
@@ -74,6 +77,8 @@ class Reservoir:
         self._weir = discharge_coefficient * (2.0 / 3.0) * math.sqrt(2.0 * gravity_m_s2)
         self._film = density_kg_m3 * gravity_m_s2 / (3.0 * viscosity_pa_s)
         self._release_radius = outer_radius_m + particle_radius_m + 0.0005
+        self._particle_r, self._g = particle_radius_m, gravity_m_s2
+        self._orifice = discharge_coefficient
         self._rng = rng
         self._lip_r = profile.lip_radius_m
         self._lip_z = profile.height_m
@@ -115,17 +120,32 @@ class Reservoir:
         # heights in the surface's frame are measured from the inner floor
         self.state = self.surface.state(theta, self.volume_m3)
         self.flow_m3_s = 0.0
-        if self.state.head_m <= 0.0 or self.in_cup == 0:
+        if self.in_cup == 0:
             return []
-        # local head along the lip: canonical lip point (r cos phi, r sin phi, z_lip)
-        heights = self._lip_z * up[2] + self._lip_r * self._cos_phi * sin_t
-        head = np.maximum(self.state.level_m - heights, 0.0)
-        q_in = self._weir * head**1.5
-        q_visc = self._film * head**3
-        q_el = np.where(head > 0, q_in * q_visc / np.maximum(q_in + q_visc, 1e-300), 0.0)
-        flow = float(q_el.sum()) * self._ds
         # never below the lip within one step (explicit Euler of dV/dt = -q stays stable)
         excess = self.volume_m3 - self.surface.volume_below_lip_m3(theta)
+        if self.state.head_m > 0.0:
+            # local head along the lip: canonical lip point (r cos phi, r sin phi, z_lip)
+            heights = self._lip_z * up[2] + self._lip_r * self._cos_phi * sin_t
+            head = np.maximum(self.state.level_m - heights, 0.0)
+            q_in = self._weir * head**1.5
+            q_visc = self._film * head**3
+            q_el = np.where(head > 0, q_in * q_visc / np.maximum(q_in + q_visc, 1e-300), 0.0)
+            flow = float(q_el.sum()) * self._ds
+            speeds = q_el / np.maximum((2.0 / 3.0) * head, 1e-9)  # mean speed over the crest
+            outwards = None
+        elif excess > 0.0:
+            # the level below the whole lip (turned over faster than it could flow out):
+            # the container holds nothing below its lip, the rest hangs in its mouth and
+            # falls out through the opening (an orifice of the lip's area)
+            depth = max(-self.state.head_m, 2.0 * self._particle_r)
+            speed = math.sqrt(2.0 * self._g * depth)
+            flow = self._orifice * math.pi * self._lip_r**2 * speed
+            q_el = np.ones(LIP_POINTS)
+            speeds = np.full(LIP_POINTS, speed)
+            outwards = rotation[:, 2]  # along the axis, out of the mouth
+        else:
+            return []
         out = min(flow * dt, max(excess, 0.0))
         self.flow_m3_s = out / dt
         self.pending_m3 += out
@@ -134,7 +154,6 @@ class Reservoir:
             return emissions
         cumulative = np.cumsum(q_el)
         cumulative /= cumulative[-1]
-        speeds = q_el / np.maximum((2.0 / 3.0) * head, 1e-9)  # mean speed over the crest
         ux, uy = self._axes
         lip_height = self._lip_z + self.floor_m
         while self.pending_m3 >= self.particle_m3 and self.in_cup > 0:
@@ -145,7 +164,8 @@ class Reservoir:
                 radial = np.array([c * ux - s * uy, c * uy + s * ux, 0.0])
                 lever = rotation @ (self._release_radius * radial + np.array([0, 0, lip_height]))
                 position = origin + lever
-                velocity = twist[:3] + _cross(twist[3:], lever) + speeds[k] * (rotation @ radial)
+                direction = rotation @ radial if outwards is None else outwards
+                velocity = twist[:3] + _cross(twist[3:], lever) + speeds[k] * direction
                 if release(position, velocity):
                     break
             else:

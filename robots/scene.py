@@ -6,31 +6,31 @@ The liquid in the cup is a massive body whose mass and centre follow the reservo
 (``cbmc.robots.reservoir``); the particles it pours wait asleep in a pool under the table,
 one per ``LiquidSpec.particle_ml`` of the liquid, until they leave over the lip.
 
-World: z up, the table top at z = 0, the arm's base at the origin. The cup is fixed to the
-hand's TCP in a side grasp (``CUP_IN_TOOL``); its origin is its bottom centre.
+World: z up, the table top at z = 0, the arm's base at the origin. The cup (any container of
+``cbmc.robots.containers``, paper 002's by default) is fixed to the hand's TCP in a side grasp
+(``cup_in_tool``) derived from its shape; its origin is its bottom centre.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 
 from cbmc.robots.arm import PinocchioArm, load_arm
+from cbmc.robots.containers import DEFAULT_CONTAINER, GLASS, WALL_BOXES, Container, container
 from cbmc.robots.ik import place_upright
-from cbmc.robots.level_surface import RevolutionProfile
 from cbmc.robots.liquid import LIQUIDS, LiquidSpec, TargetRegion
 from cbmc.robots.mujoco_arm import arm_spec
 
 TABLE_TOP_M = 0.0
 CUP_FRAME = "cup"
-# Side grasp: cup z = -tool x, cup x = tool z; the cup axis 5 cm beyond the TCP, grasped at
-# mid-height. One place owns this transform: both Pinocchio and MuJoCo take it from here.
+# Side grasp: cup z = -tool x, cup x = tool z. One place owns this transform (``cup_in_tool``):
+# both Pinocchio and MuJoCo take it from here.
 CUP_IN_TOOL_ROTATION = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
-CUP_IN_TOOL_TRANSLATION = np.array([0.054, 0.0, 0.05])
 # A configuration with the hand horizontal and the TCP pointing along +x (IK start guess).
 SIDE_GRASP_GUESS = np.array([1.274, -1.25, -2.26, -2.514, 2.088, 2.244, 0.109])
 
@@ -39,37 +39,6 @@ SIDE_GRASP_GUESS = np.array([1.274, -1.25, -2.26, -2.514, 2.088, 2.244, 0.109])
 STIFF_SOLREF = (0.002, 1.0)
 SUPPORT_GAP_M = 0.003
 """The cup counts as supported while its lowest point is within this of a surface [m]."""
-
-
-@dataclass(frozen=True)
-class CupGeometry:
-    """Paper 002's cup: radius 5 cm, height 10.8 cm; thin walls of ``walls`` boxes."""
-
-    radius: float = 0.05  # [m], inner
-    height: float = 0.108  # [m]
-    wall: float = 0.004  # [m]
-    floor: float = 0.004  # [m]
-    walls: int = 16
-    mass: float = 0.12  # [kg]
-
-    def profile(self) -> RevolutionProfile:
-        """The inner wall, from the floor's top to the lip."""
-        return RevolutionProfile.cylinder(self.radius, self.height - self.floor)
-
-    @property
-    def wall_half_width_m(self) -> float:
-        """Half the width of one wall box: the boxes overlap by 1 mm at the corners."""
-        return (self.radius + self.wall) * math.tan(math.pi / self.walls) + 0.001
-
-    @property
-    def outer_reach_m(self) -> float:
-        """[m] how far from the axis the walls reach (a box's outer corner)."""
-        return math.hypot(self.radius + self.wall, self.wall_half_width_m)
-
-    @property
-    def capacity_m3(self) -> float:
-        """[m^3] what the cup holds to its lip, above its floor."""
-        return self.profile().capacity_m3
 
 
 Surface = tuple[float, tuple[float, float], float | None]
@@ -97,23 +66,24 @@ class SceneKind:
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """What varies between episodes: the scene kind, the fill, the cup's start position."""
+    """What varies between episodes: the scene kind, the container held and its fill, the
+    cup's start position. ``container``: a name of ``cbmc.robots.containers.CONTAINERS`` or
+    a ``Container``; ``cup`` is it after construction."""
 
     kind: str = "pancake"  # a name of SCENE_KINDS: "pancake" | "glass" | "turntable"
-    fill: float = 0.5  # liquid volume / the cup's capacity
+    fill: float = 0.5  # liquid volume / the container's capacity
+    container: Container | str = DEFAULT_CONTAINER
     cup_xy: tuple[float, float] = (0.45, -0.2)  # [m] start position of the cup on the table
     target_xy: tuple[float, float] = (0.55, 0.15)  # [m] maker or glass centre
     maker_radius: float = 0.10
     maker_height: float = 0.02
-    glass_radius: float = 0.04
-    glass_height: float = 0.12
+    glass: Container = GLASS  # the glass scene's receiving glass
     # the turntable scene (paper 003): the maker rides, at target_xy at the start, on a
     # table turning about turntable_xy at turntable_speed [rad/s] (counter-clockwise seen
     # from above)
     turntable_xy: tuple[float, float] = (0.65, 0.15)
     turntable_radius: float = 0.2
     turntable_speed: float = 0.3
-    cup: CupGeometry = field(default_factory=CupGeometry)
     liquid: LiquidSpec | None = None  # None: the scene kind's liquid
     seed: int = 0  # the noise of the sensors and of where the liquid leaves the lip
 
@@ -124,6 +94,14 @@ class SceneConfig:
             raise ValueError(f"fill {self.fill} must be in [0, 1] (liquid volume / capacity)")
         if self.liquid is None:
             object.__setattr__(self, "liquid", LIQUIDS[SCENE_KINDS[self.kind].liquid])
+        if isinstance(self.container, str):
+            object.__setattr__(self, "container", container(self.container))
+
+    @property
+    def cup(self) -> Container:
+        """The container the arm holds (never a name after construction)."""
+        assert isinstance(self.container, Container)
+        return self.container
 
     @property
     def liquid_spec(self) -> LiquidSpec:
@@ -155,7 +133,7 @@ def random_cup_xy(rng: np.random.Generator) -> tuple[float, float]:
     return float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1))
 
 
-def particles_for(cup: CupGeometry, liquid: LiquidSpec, fill: float) -> int:
+def particles_for(cup: Container, liquid: LiquidSpec, fill: float) -> int:
     """Particles in a cup filled to ``fill`` of its capacity."""
     return int(round(fill * cup.capacity_m3 / liquid.particle_volume_m3))
 
@@ -169,9 +147,17 @@ def pool_positions(n: int, radius: float) -> np.ndarray:
     )
 
 
-def attach_cup(arm: PinocchioArm) -> PinocchioArm:
-    """Add the cup frame to a Pinocchio arm exactly where the MuJoCo scene holds it."""
-    arm.add_frame(CUP_FRAME, "tool", CUP_IN_TOOL_TRANSLATION, rotation=CUP_IN_TOOL_ROTATION)
+def cup_in_tool(cup: Container) -> np.ndarray:
+    """The cup origin in the TCP frame [m]: its bottom centre ``grasp height`` down its axis
+    (tool x) and its axis ``grasp distance`` beyond the TCP (tool z)."""
+    height, distance = cup.grasp_offset_m
+    return np.array([height, 0.0, distance])
+
+
+def attach_cup(arm: PinocchioArm, cup: Container | str = DEFAULT_CONTAINER) -> PinocchioArm:
+    """Add the cup frame to a Pinocchio arm exactly where the MuJoCo scene holds ``cup``."""
+    cup = container(cup) if isinstance(cup, str) else cup
+    arm.add_frame(CUP_FRAME, "tool", cup_in_tool(cup), rotation=CUP_IN_TOOL_ROTATION)
     return arm
 
 
@@ -191,50 +177,58 @@ class BuiltScene:
 
 def _cup_walls(
     body: mujoco.MjsBody,
-    cup: CupGeometry,
+    cup: Container,
     name: str,
     rgba: list[float],
     contype: int = 1,
     **contact: object,
 ) -> None:
-    """A floor disk and ``cup.walls`` thin boxes around the axis of ``body`` (its z), of
-    total mass ``cup.mass``."""
+    """A floor disk and, per band of the wall, ``WALL_BOXES`` thin boxes around the axis of
+    ``body`` (its z), of total mass ``cup.mass_kg``."""
     floor = body.add_geom(
         name=f"{name}-floor",
         type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-        size=[cup.radius + cup.wall, cup.floor / 2, 0],
-        pos=[0, 0, cup.floor / 2],
+        size=[cup.bottom_radius_m, cup.floor_m / 2, 0],
+        pos=[0, 0, cup.floor_m / 2],
         rgba=rgba,
         contype=contype,
         conaffinity=contype,
     )
     geoms = [floor]
-    half_width = cup.wall_half_width_m
-    for k in range(cup.walls):
-        angle = 2 * math.pi * k / cup.walls
-        radius = cup.radius + cup.wall / 2
-        geoms.append(
-            body.add_geom(
-                name=f"{name}-wall{k}",
-                type=mujoco.mjtGeom.mjGEOM_BOX,
-                size=[cup.wall / 2, half_width, cup.height / 2],
-                pos=[radius * math.cos(angle), radius * math.sin(angle), cup.height / 2],
-                quat=[math.cos(angle / 2), 0, 0, math.sin(angle / 2)],
-                rgba=rgba,
-                contype=contype,
-                conaffinity=contype,
+    for b, band in enumerate(cup.wall_bands()):
+        for k in range(WALL_BOXES):
+            angle = 2 * math.pi * k / WALL_BOXES
+            # about z by the angle, then lean outwards about the box's own y
+            turn = np.array([math.cos(angle / 2), 0, 0, math.sin(angle / 2)])
+            lean = np.array([math.cos(band.lean_rad / 2), 0, math.sin(band.lean_rad / 2), 0])
+            quat = np.zeros(4)
+            mujoco.mju_mulQuat(quat, turn, lean)
+            geoms.append(
+                body.add_geom(
+                    name=f"{name}-wall{k}" if b == 0 else f"{name}-wall{b}-{k}",
+                    type=mujoco.mjtGeom.mjGEOM_BOX,
+                    size=[cup.wall_m / 2, band.half_width_m, band.half_length_m],
+                    pos=[
+                        band.radius_m * math.cos(angle),
+                        band.radius_m * math.sin(angle),
+                        band.z_m,
+                    ],
+                    quat=quat.tolist(),
+                    rgba=rgba,
+                    contype=contype,
+                    conaffinity=contype,
+                )
             )
-        )
     for geom in geoms:
-        geom.mass = cup.mass / len(geoms)
+        geom.mass = cup.mass_kg / len(geoms)
         for key, value in contact.items():
             setattr(geom, key, value)
 
 
 def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltScene:
     """Compile the scene of ``config``; the arm starts holding the cup upright on the table."""
-    arm = arm or attach_cup(load_arm("panda"))
     cup, liquid = config.cup, config.liquid_spec
+    arm = arm or attach_cup(load_arm("panda"), cup)
     start = np.array([*config.cup_xy, TABLE_TOP_M + 0.001])
     q0 = place_upright(arm, CUP_FRAME, start, SIDE_GRASP_GUESS)
     arm.update(q0)
@@ -266,7 +260,7 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
 
     hand = spec.body("panda_hand_tcp")
     cup_body = hand.add_body(
-        name=CUP_FRAME, pos=list(CUP_IN_TOOL_TRANSLATION), quat=_quat(CUP_IN_TOOL_ROTATION)
+        name=CUP_FRAME, pos=cup_in_tool(cup).tolist(), quat=_quat(CUP_IN_TOOL_ROTATION)
     )
     cup_body.gravcomp = 1.0
     cup_body.add_site(name=CUP_FRAME, pos=[0, 0, 0])
@@ -275,7 +269,7 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
     liquid_body = cup_body.add_body(name="cup-liquid", pos=[0, 0, 0])
     liquid_body.explicitinertial = True
     liquid_body.mass = max(liquid.density_kg_m3 * config.fill * cup.capacity_m3, 1e-9)
-    liquid_body.ipos = [0, 0, cup.floor + 0.5 * config.fill * (cup.height - cup.floor)]
+    liquid_body.ipos = [0, 0, cup.floor_m + 0.5 * config.fill * cup.inner_height_m]
     liquid_body.inertia = [1e-6, 1e-6, 1e-6]
     spec.add_sensor(
         name="wrist-force",
@@ -385,17 +379,9 @@ def _add_glass(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         rgba=[0.3, 0.3, 0.3, 1],
     )
     glass = scale.add_body(name=name, pos=[0, 0, GLASS_ON_SCALE_M])
-    glass_geometry = CupGeometry(
-        radius=config.glass_radius,
-        height=config.glass_height,
-        wall=0.003,
-        floor=0.004,
-        walls=16,
-        mass=0.15,
-    )
     _cup_walls(
         glass,
-        glass_geometry,
+        config.glass,
         name,
         [0.8, 0.9, 1.0, 0.3],
         priority=3,
@@ -404,7 +390,7 @@ def _add_glass(spec: mujoco.MjSpec, config: SceneConfig) -> None:
         solref=list(STIFF_SOLREF),
     )
     glass.add_site(name="glass-base", pos=[0, 0, 0])
-    glass.add_site(name=name, pos=[0, 0, config.glass_height])
+    glass.add_site(name=name, pos=[0, 0, config.glass.height_m])
     spec.add_sensor(
         name="scale-force",
         type=mujoco.mjtSensor.mjSENS_FORCE,
@@ -415,7 +401,8 @@ def _add_glass(spec: mujoco.MjSpec, config: SceneConfig) -> None:
 
 def _glass_region(config: SceneConfig) -> TargetRegion:
     bottom = TABLE_TOP_M + GLASS_ON_SCALE_M
-    return TargetRegion(config.target_xy, config.glass_radius, bottom, bottom + config.glass_height)
+    glass = config.glass
+    return TargetRegion(config.target_xy, 0.5 * glass.diameter_m, bottom, bottom + glass.height_m)
 
 
 TURNTABLE_TOP_M = 0.01

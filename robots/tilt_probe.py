@@ -65,14 +65,16 @@ def tilt_pour(
     """Lift and tilt the cup of ``config`` until ``past_onset_deg`` beyond the level-surface
     onset (at most 130 deg)."""
     plant = PouringPlant(build_scene(config))
-    arm = attach_cup(load_arm("panda"))
+    arm = attach_cup(load_arm("panda"), config.cup)
     volume = plant.reservoir.volume_m3
     level_onset = LevelSurface.of(config.cup.profile()).onset_deg(volume)
     stop_deg = min(level_onset + past_onset_deg, 130.0)
     cup, rate = config.cup, math.radians(rate_deg_s)
     rotation, origin = plant.cup_pose()
     axis = rotation[:, 0]  # the hand's axis (cup x), horizontal while upright
-    lip_local = np.array([0.0, -(cup.radius + cup.wall), cup.height])  # lowest under +x tilt
+    lip_local = np.array(
+        [0.0, -(cup.lip_radius_m + cup.wall_m), cup.height_m]
+    )  # lowest under +x tilt
     lip_goal = origin + rotation @ lip_local + np.array([0.0, 0.0, LIFT_M])
     start = plant.counts().in_cup
     commands, samples = [], []

@@ -17,7 +17,7 @@ from cbmc.robots import load_arm
 from cbmc.robots.events import detect_offline
 from cbmc.robots.liquid import LIQUIDS, ParticleState
 from cbmc.robots.plant import EVENT_OPTIONS, PouringPlant
-from cbmc.robots.scene import CupGeometry, SceneConfig, attach_cup, build_scene, particles_for
+from cbmc.robots.scene import SceneConfig, attach_cup, build_scene, particles_for
 from cbmc.runner.episode import run_episode, scene_for_seed
 
 DATA = Path(__file__).parent / "data" / "motionframes"
@@ -46,7 +46,7 @@ def test_mujoco_and_pinocchio_agree_on_frame_poses():
 
 
 def test_a_fill_is_the_liquid_really_in_the_cup_and_a_particle_its_own_volume():
-    cup = CupGeometry()
+    cup = SceneConfig().cup
     assert cup.capacity_m3 * 1e6 == pytest.approx(816.81, abs=0.01)  # pi 5^2 (10.8 - 0.4) ml
     for name, liquid in LIQUIDS.items():
         assert liquid.particle_ml == pytest.approx(4 / 3 * math.pi * 0.56**3), name

@@ -17,7 +17,7 @@ from cbmc.learners.sequences import SequenceError, load_sequence, load_sequences
 from cbmc.robots.liquid import GroundTruth
 from cbmc.robots.plant import PouringPlant
 from cbmc.robots.recording import EpisodeRecorder, EpisodeStore
-from cbmc.robots.scene import CupGeometry, SceneConfig, build_scene
+from cbmc.robots.scene import SceneConfig, build_scene
 from cbmc.robots.sensors import (
     ForceTorqueSensor,
     ForceTorqueSpec,
@@ -29,7 +29,7 @@ from cbmc.runner.episode import record_episode, run_episode
 
 G = 9.81
 PARTICLE_KG = SceneConfig().liquid_spec.particle_mass_kg  # the pancake scene's batter
-CUP_KG = CupGeometry().mass
+CUP_KG = SceneConfig().cup.mass_kg
 POUR = motionframes.directory() / "pour.yaml"
 # pour.yaml tilted past 90 deg, so that a 20 % fill runs out in a short episode (~10 s)
 DEEP_TILT = {

@@ -107,9 +107,9 @@ def record_interactive(
     from cbmc.runner.loop import run_loop
 
     config = scene_for_seed(seed, fill)
-    arm = attach_cup(load_arm("panda"))
+    arm = attach_cup(load_arm("panda"), config.cup)
     plant = PouringPlant(build_scene(config, arm=arm))
-    controller = tracking_controller(arm, config.cup.height)
+    controller = tracking_controller(arm, config.cup.height_m)
     teleop = KeyboardTeleop(plant.cup_pose()[1] + [0.0, 0.0, 0.002])
     frames = {plant.scene.target_name: Pose(*plant.target_pose())}
     recorder = EpisodeRecorder(particle_rate_hz=20.0)
