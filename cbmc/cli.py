@@ -55,15 +55,18 @@ def _run(args: argparse.Namespace) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")
 
     from cbmc.motion_frame import load_motion_frame
-    from cbmc.motion_frame.compile import check_observed
+    from cbmc.motion_frame.compile import check_observed, held_height
     from cbmc.runner.episode import format_result, load_bounds, run_episode, scene_for_seed
+    from cbmc.runner.held import held_container
 
     kind = _scene_kind(args.scene)
+    cup = _container(args.container)
     frame = load_motion_frame(args.frame)
     bounds = load_bounds(args.bounds) if args.bounds else {}
     frame = frame.bind(bounds, use_defaults=True)
-    config = scene_for_seed(args.seed, args.fill, kind=kind)
+    config = scene_for_seed(args.seed, args.fill, kind=kind, container=cup)
     check_observed(frame, config.observed_frames)
+    held_height(frame, held_container(config.cup))
     if args.record:
         from cbmc.robots.recording import EpisodeStore
 
@@ -121,7 +124,7 @@ def _view(args: argparse.Namespace) -> int:
 
     kind = _scene_kind(args.scene)
     frame = load_motion_frame(args.frame).bind({}, use_defaults=True)
-    config = scene_for_seed(args.seed, args.fill, kind=kind)
+    config = scene_for_seed(args.seed, args.fill, kind=kind, container=_container(args.container))
     viewer = None
 
     def show(plant: object) -> None:
@@ -165,7 +168,12 @@ def _demos_generate(args: argparse.Namespace) -> int:
             f"--participants {args.participants}: there are {len(PARTICIPANTS)} modelled "
             "participants (use 1-6)"
         )
-    count = sum(1 for _ in generate(args.out, args.participants, args.seed, args.workers))
+    count = sum(
+        1
+        for _ in generate(
+            args.out, args.participants, args.seed, args.workers, protocol_name=args.protocol
+        )
+    )
     print(f"{count} demonstrations added to {args.out}")
     return 0
 
@@ -275,6 +283,18 @@ def _scene_kind(name: str) -> str:
     return name
 
 
+CONTAINER_HELP = "the container the arm pours from (`cbmc containers`)"
+
+
+def _container(name: str) -> str:
+    """``name`` if it is a container of the registry; else a one-line error."""
+    from cbmc.robots.containers import CONTAINERS
+
+    if name not in CONTAINERS:
+        raise CbmcError(f"argument --container: unknown container {name!r} (see `cbmc containers`)")
+    return name
+
+
 class OneLineParser(argparse.ArgumentParser):
     """A parser whose usage errors are one line (``cbmc run: error: ...``), exit status 2."""
 
@@ -321,6 +341,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed", type=arguments.seed, default=0, help="seed of the cup's start position"
     )
     run.add_argument("--scene", default="pancake", help=SCENE_HELP)
+    run.add_argument("--container", default="paper002-cup", help=CONTAINER_HELP)
     run.add_argument(
         "--bounds",
         type=arguments.existing_file,
@@ -344,12 +365,20 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--fill", type=arguments.fraction, default=0.5)
     view.add_argument("--seed", type=arguments.seed, default=0)
     view.add_argument("--scene", default="pancake", help=SCENE_HELP)
+    view.add_argument("--container", default="paper002-cup", help=CONTAINER_HELP)
     view.add_argument("--solver", default=DEFAULT_SOLVER)
     view.set_defaults(run=_view)
     demos = commands.add_parser("demos", help="demonstrations: generate, feature tables")
     demo_commands = demos.add_subparsers(dest="demos_command", required=True)
     generate = demo_commands.add_parser(
-        "generate", help="naive demonstrators run the paper 002 protocol (HDF5, resumable)"
+        "generate", help="naive demonstrators run a protocol (HDF5, resumable)"
+    )
+    generate.add_argument(
+        "--protocol",
+        choices=("paper002", "glass"),
+        default="paper002",
+        help="paper002: onto the maker (6 participants x 30); glass: water into the glass on "
+        "the scale from the 9 training containers, 288 pours (papers 000 and 004)",
     )
     generate.add_argument(
         "--participants", type=arguments.count, default=6, help="how many of the 6 (1-6)"

@@ -11,7 +11,12 @@
 # along the tilt, ~4.5 cm lower) is over the opening (radius 4 cm), 3.5-6.5 cm above it. These
 # defaults pour without spilling from a cup a third full; from a fuller one part of the
 # faster stream misses the opening and lands around the glass: choosing the tilt for the
-# situation is the learners' job. World axes as in pour.yaml: x "behind", y "left", z "above".
+# situation is the learners' job. The cup is whichever container the scene holds ("container:
+# scene"), its top centre "height" up its axis. The upright phases hold e3's x and y within
+# 5 mm (upright for any container) and leave its z to 5-35 cm (any height); the tilt's e3
+# defaults are set for paper 002's cup (10.8 cm): for other containers they tilt it further
+# or less, and choosing them is the learners' job too.
+# World axes as in pour.yaml: x "behind", y "left", z "above".
 # Reference: docs/motion-frames.md.
 
 problem: pour(water, glass)
@@ -19,12 +24,11 @@ problem: pour(water, glass)
 objects:
   cup:
     controlled: true
-    description: the pouring container of paper 002 (radius 5 cm, height 10.8 cm)
-    geometry:
-      cylinder: {radius: 0.05, height: 0.108}
+    description: whichever container the scene holds (--container NAME)
+    geometry: {container: scene}
     frames:
       bottom-center: {offset: [0.0, 0.0, 0.0]}
-      top-center: {from: bottom-center, offset: [0.0, 0.0, 0.108]}
+      top-center: {from: bottom-center, offset: [0.0, 0.0, height]}
   glass:
     geometry:
       body: glass
@@ -74,7 +78,7 @@ phases:
         gain: 3.0
       - name: cup-top-above-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: z}
-        bounds: {learn: [0.106, 0.108]}
+        bounds: {learn: [0.05, 0.35]}
         gain: 3.0
     end:
       converged: {wait: {learn: 0.2}, delta-v: 0.005, delta-omega: 0.02}
@@ -168,7 +172,7 @@ phases:
         gain: 3.0
       - name: cup-top-above-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: z}
-        bounds: {learn: [0.106, 0.108]}
+        bounds: {learn: [0.05, 0.35]}
         gain: 3.0
     end:
       converged: {wait: {learn: 0.3}, delta-v: 0.005, delta-omega: 0.02}

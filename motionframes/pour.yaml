@@ -12,19 +12,20 @@
 # Every controlled row closes a violated bound at 3/s ("gain: 3.0", l_A = 3 (g_l - e)) rather
 # than the paper's 1/s: with 1/s a phase needs ~5 s to converge under Algorithm 1's
 # delta-v = 5 mm/s, and a slow tilt in phase 1 never reads as a "rotation" event.
-# Reference of every key: docs/motion-frames.md.
+# The cup is paper 002's (container paper002-cup of `cbmc containers`); its top centre sits
+# "height" up its axis, the height the scene's container has: run with another container and
+# the frame is refused. Reference of every key: docs/motion-frames.md.
 
 problem: pour(pancakemix, pancakemaker)
 
 objects:
   cup:
     controlled: true
-    description: the pouring container of paper 002 (radius 5 cm, height 10.8 cm)
-    geometry:
-      cylinder: {radius: 0.05, height: 0.108}
+    description: the pouring container of paper 002
+    geometry: {container: paper002-cup}
     frames:
       bottom-center: {offset: [0.0, 0.0, 0.0]}
-      top-center: {from: bottom-center, offset: [0.0, 0.0, 0.108]}
+      top-center: {from: bottom-center, offset: [0.0, 0.0, height]}
   pancakemaker:
     geometry:
       body: pancakemaker

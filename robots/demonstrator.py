@@ -11,8 +11,10 @@ Its plan: lift, carry the cup along a wavy path to its personal spot above and b
 maker, tilt at its personal rate, slowing down a little before the tilt at which it expects
 the liquid (a person sees how full the cup is: the level surface's onset for that fill,
 misjudged by a few degrees), until it perceives liquid leaving, hold (tilting a little
-further if the flow stops) until it believes about 54.75 ml have left, tilt back, carry the
-cup back and set it down.
+further if the flow stops) until it believes about 54.75 ml have left (or the volume it is
+asked for), tilt back, carry the cup back and set it down. Asked for several drinks in a row
+(paper 004's four 100 ml drinks), it tilts back upright after each, waits a moment over the
+glass and pours the next, judging the onset anew for what it believes is left in the cup.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from __future__ import annotations
 import bisect
 import enum
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +33,8 @@ TILT_BACK_RAD_S = 2.5  # people jerk the cup back once enough has come out
 SLOW_BEFORE_RAD = math.radians(12.0)  # how far before the expected onset they slow down
 ONSET_MISJUDGED_RAD = math.radians(4.0)  # the spread of where they expect it (1 sigma)
 TRICKLE_ML_S = 10.0  # a flow they see slower than this [ml/s] makes them tilt on
+DEFAULT_ONSET_RAD = math.radians(70.0)  # where they expect the liquid unless told
+PAUSE_S = 1.0  # how long they wait upright over the glass between two drinks
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,7 @@ class Step(enum.Enum):
     TILT = "tilt"
     HOLD = "hold"
     TILT_BACK = "tilt-back"
+    PAUSE = "pause"
     RETURN = "return"
     SET_DOWN = "set-down"
     DONE = "done"
@@ -107,18 +113,38 @@ class NaiveDemonstrator:
         particle_ml: float,
         rng: np.random.Generator,
         dt: float = 0.001,
-        onset_rad: float = math.radians(70.0),
+        onset_rad: float | Callable[[float], float] = DEFAULT_ONSET_RAD,
+        goals_ml: Sequence[float] = (TARGET_ML,),
+        further_m: float = 0.0,
+        target_radius_m: float = 0.1,
+        lower_m: float = 0.0,
     ) -> None:
         """``onset_rad``: the tilt at which the liquid's level surface reaches the lip, what
-        the person judges (with ``ONSET_MISJUDGED_RAD``) from the fill they see."""
+        the person judges (with ``ONSET_MISJUDGED_RAD``) from the fill they see; or a function
+        of the volume [ml] they believe has left, for several drinks. ``goals_ml``: the
+        volume of each drink, poured in a row. ``further_m``: how much further behind the
+        target than with paper 002's cup they hold the cup's bottom (a taller cup's lip
+        reaches further when tilted) [m]. ``target_radius_m``: the size of what they pour
+        onto or into; they aim sideways within a tenth of it (1 sigma) [m]. ``lower_m``: how
+        much lower than their habit they hold it (close to a glass's rim) [m]."""
         self.style = style.trial(rng)
         self.rng = rng
         self.dt = dt
         self.start = np.asarray(start_pos, dtype=float)
-        spot = np.asarray(maker_pos, dtype=float) + [-self.style.behind_m, 0.0, self.style.height_m]
-        self.spot = spot + [0.0, 0.01 * rng.normal(), 0.0]
+        behind = self.style.behind_m + further_m
+        above = self.style.height_m - lower_m
+        spot = np.asarray(maker_pos, dtype=float) + [-behind, 0.0, above]
+        self.spot = spot + [0.0, 0.1 * target_radius_m * rng.normal(), 0.0]
         self.particle_ml = particle_ml
-        self.goal_ml = TARGET_ML
+        if not goals_ml or min(goals_ml) <= 0.0:
+            raise ValueError(f"goals_ml must be positive volumes, got {list(goals_ml)}")
+        self.goals_ml = tuple(float(g) for g in goals_ml)
+        self.goal_ml = sum(self.goals_ml)
+        self.drink = 0  # the drink being poured (index into goals_ml)
+        self.drink_starts_s: list[float] = []  # when each drink's tilt began [s]
+        self._drink_base_ml = 0.0  # what they believed had left when this drink began
+        self._onset = onset_rad if callable(onset_rad) else (lambda _left_ml: onset_rad)
+        self._misjudged = ONSET_MISJUDGED_RAD * float(rng.normal())
         self.step = Step.LIFT
         self.position = self.start.copy()
         self.angle = 0.0  # tilt about world y [rad]
@@ -128,8 +154,9 @@ class NaiveDemonstrator:
         self._seen = 0  # particles noticed leaving so far
         self._flow_window: list[tuple[float, int]] = []
         self._phase = rng.uniform(0, 2 * math.pi, 3)
-        self.expected_onset_rad = onset_rad + ONSET_MISJUDGED_RAD * float(rng.normal())
+        self.expected_onset_rad = self._onset(0.0) + self._misjudged
         self.believed_ml = 0.0
+        self._now_s = 0.0
 
     @property
     def axis(self) -> np.ndarray:
@@ -157,6 +184,7 @@ class NaiveDemonstrator:
         """Where the cup should be this cycle: bottom-centre position [m], axis (unit)."""
         s = self.style
         self._t_step += self.dt
+        self._now_s = p.time_s
         seen = self._perceived_left(p)
         self.believed_ml = seen * self.particle_ml * (1.0 + s.volume_bias)
         if self.step is Step.LIFT:
@@ -178,12 +206,20 @@ class NaiveDemonstrator:
             trickle = self._seen_rate_ml_s(p.time_s, seen, 1.0) < TRICKLE_ML_S
             if trickle and self._t_step > 1.0:  # the flow stopped or trickles: tilt a little more
                 self.angle = min(self.angle + 0.3 * s.tilt_rate_rad_s * self.dt, math.radians(150))
-            if self.believed_ml + self._expected_more_ml(p.time_s, seen) >= self.goal_ml:
+            drink_ml = self.believed_ml - self._drink_base_ml
+            if drink_ml + self._expected_more_ml(p.time_s, seen) >= self.goals_ml[self.drink]:
                 self._next(Step.TILT_BACK)
         elif self.step is Step.TILT_BACK:
             self.angle = max(0.0, self.angle - TILT_BACK_RAD_S * self.dt)
             if self.angle == 0.0:
-                self._next(Step.RETURN)
+                more = self.drink + 1 < len(self.goals_ml)
+                self._next(Step.PAUSE if more else Step.RETURN)
+        elif self.step is Step.PAUSE:  # upright over the glass: the next drink
+            if self._t_step >= PAUSE_S:
+                self.drink += 1
+                self._drink_base_ml = self.believed_ml
+                self.expected_onset_rad = self._onset(self.believed_ml) + self._misjudged
+                self._next(Step.TILT)
         elif self.step is Step.RETURN:
             if self._move_towards(self.start + [0.0, 0.0, 0.06], s.speed_m_s):
                 self._next(Step.SET_DOWN)
@@ -213,6 +249,8 @@ class NaiveDemonstrator:
     def _next(self, step: Step) -> None:
         self.step = step
         self._t_step = 0.0
+        if step is Step.TILT:
+            self.drink_starts_s.append(self._now_s)
 
     @property
     def done(self) -> bool:

@@ -20,6 +20,7 @@ from cbmc.motion_frame import (
 from cbmc.robots.kinematic import KinematicPlant
 from cbmc.robots.sensors import Sensors
 from cbmc.runner.evaluation.bounds import monitored_frame
+from cbmc.runner.held import held_container
 from cbmc.runner.kinematic import MAKER, START_Q, panda_with_cup
 from cbmc.runner.loop import run_loop
 from cbmc.runner.monitors import STOP_POURING
@@ -27,11 +28,15 @@ from cbmc.runner.monitors import STOP_POURING
 POUR = Path(str(motionframes.directory() / "pour.yaml"))
 TILT = "tilt-bottle-down/cup-top-above-bottom"
 
+PAPER_CUP = held_container("paper002-cup")
+
 
 def kinematic_setup(frame):
     arm, cup = panda_with_cup()
     maker = Pose(np.eye(3), cup + np.array([0.12, 0.0, -0.2]))
-    phases = compile_motion_frame(frame, arm, solver="daqp", observed_frames=(MAKER,))
+    phases = compile_motion_frame(
+        frame, arm, solver="daqp", observed_frames=(MAKER,), held=PAPER_CUP
+    )
     return KinematicPlant(arm, START_Q, "cup"), PhaseSequencer(phases), {MAKER: maker}
 
 

@@ -31,11 +31,14 @@ from cbmc.motion_frame import (
 )
 from cbmc.robots import FloatingObject, configuration_from_pose
 from cbmc.runner.episode import load_bounds
+from cbmc.runner.held import held_container
 from cbmc.tasks import PouringTasks
 
 DATA = Path(__file__).parent / "data" / "motionframes"
 POUR = Path(str(motionframes.directory() / "pour.yaml"))
 LOCATED = re.compile(r"^.+:\d+:\d+: .+; .+$")
+
+PAPER_CUP = held_container("paper002-cup")
 
 
 # -- the shipped frame ---------------------------------------------------------------------------
@@ -55,7 +58,9 @@ def test_pour_has_three_phases_of_fourteen_parameters_each():
     assert all("cup-bottom-above-maker" in names for names in (controlled[0], controlled[2]))
     assert "cup-top-above-maker" in controlled[1] and "cup-bottom-above-maker" not in controlled[1]
     assert all(len(names) == 6 for names in controlled)
-    assert frame.object("cup").origin_offset("top-center") == (0.0, 0.0, 0.108)
+    # the top centre is the held container's height up its axis: paper 002's 10.8 cm
+    assert frame.object("cup").frame("top-center").offset == (0.0, 0.0, "height")
+    assert frame.object("cup").origin_offset("top-center", PAPER_CUP.height) == (0.0, 0.0, 0.108)
 
 
 def test_pour_matches_the_json_schema():
@@ -558,10 +563,12 @@ def bound_pour():
 def test_compile_needs_a_bound_frame_and_the_controlled_frame():
     cup = FloatingObject({"cup": (0, 0, 0)})
     with pytest.raises(BindError, match="unbound placeholders: move-above-pancakemaker/"):
-        compile_motion_frame(load_motion_frame(POUR), cup)
+        compile_motion_frame(load_motion_frame(POUR), cup, held=PAPER_CUP)
     with pytest.raises(ConfigurationError, match="no frame 'cup' for the controlled object"):
-        compile_motion_frame(bound_pour(), FloatingObject())
-    phases = compile_motion_frame(bound_pour(), FloatingObject(), controlled_frame="object")
+        compile_motion_frame(bound_pour(), FloatingObject(), held=PAPER_CUP)
+    phases = compile_motion_frame(
+        bound_pour(), FloatingObject(), controlled_frame="object", held=PAPER_CUP
+    )
     assert [p.name for p in phases] == [p.name for p in bound_pour().phases]
 
 
@@ -570,7 +577,7 @@ def test_compiled_rows_are_paper_002_task_functions():
     velocity limits of the file."""
     frame = bound_pour()
     cup = FloatingObject({"cup": (0, 0, 0)})
-    phases = compile_motion_frame(frame, cup)
+    phases = compile_motion_frame(frame, cup, held=PAPER_CUP)
     rng = np.random.default_rng(0)
     import pinocchio as pin
 
@@ -638,7 +645,7 @@ def test_streamed_placeholders_bind_and_compile():
     ):
         frame.bind({}, use_defaults=True)  # a streamed bound without initial has no default
     with pytest.raises(BindError, match="unbound placeholders: .*hold/cup-above-target"):
-        compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)}))
+        compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)}), held=PAPER_CUP)
     with pytest.raises(BoundValueError, match=r"bound 'approach/cup-tilt' has min 0.1 > max 0"):
         frame.bind({"approach/cup-tilt": (0.1, 0.0)}, use_defaults=True)  # the one rule
     bound = frame.bind(
@@ -655,7 +662,7 @@ def test_streamed_placeholders_bind_and_compile():
     assert params["approach/max-trans-velocity"] == Param(0.4, stream="monitor")
     assert params["approach/cup-tilt"].value == (-0.05, -0.03)  # the initial value
     assert parse_motion_frame(dump_motion_frame(bound)) == bound
-    phases = compile_motion_frame(bound, FloatingObject({"cup": (0, 0, 0)}))
+    phases = compile_motion_frame(bound, FloatingObject({"cup": (0, 0, 0)}), held=PAPER_CUP)
     approach, hold = (p.controller for p in phases)
     tilt = approach.rows("cup-tilt")
     assert (approach.lower_bounds[tilt][0], approach.upper_bounds[tilt][0]) == (-0.05, -0.03)
@@ -668,7 +675,7 @@ def test_a_frame_whose_streamed_bounds_all_have_initial_values_compiles_as_it_is
         "bounds: {stream: tilt.height}", "bounds: {stream: tilt.height, initial: [0.1, 0.12]}"
     )
     frame = parse_motion_frame(text, "f.yaml").bind({"hold/min-rot-velocity": -0.5}, True)
-    phases = compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)}))
+    phases = compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)}), held=PAPER_CUP)
     assert [p.name for p in phases] == ["approach", "hold"]
 
 

@@ -22,10 +22,13 @@ from cbmc.motion_frame import (
 )
 from cbmc.motion_frame.load import parse_motion_frame as load_motion_frame_text
 from cbmc.robots import FloatingObject, configuration_from_pose
+from cbmc.runner.held import held_container
 
 DATA = Path(__file__).parent / "data" / "motionframes"
 TARGET = Pose(np.eye(3), np.array([0.4, 0.0, 0.0]))
 DT = 0.001
+
+PAPER_CUP = held_container("paper002-cup")
 
 
 def minimal_sequencer() -> PhaseSequencer:
@@ -39,7 +42,9 @@ def minimal_sequencer() -> PhaseSequencer:
         },
         use_defaults=True,
     )
-    return PhaseSequencer(compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)})), DT)
+    return PhaseSequencer(
+        compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)}), held=PAPER_CUP), DT
+    )
 
 
 def observation() -> Observation:
@@ -111,7 +116,7 @@ def test_pour_runs_through_all_phases_on_a_kinematic_cup():
     measured twist): every phase converges, in order, and ends inside its bounds."""
     frame = load_motion_frame(motionframes.directory() / "pour.yaml").bind({}, use_defaults=True)
     cup = FloatingObject({"cup": (0, 0, 0)})
-    seq = PhaseSequencer(compile_motion_frame(frame, cup), DT)
+    seq = PhaseSequencer(compile_motion_frame(frame, cup, held=PAPER_CUP), DT)
     maker = Pose(np.eye(3), np.array([0.6, 0.1, 0.05]))
     q = configuration_from_pose(np.eye(3), [0.3, 0.3, 0.05])
     twist = np.zeros(6)
@@ -145,7 +150,9 @@ def frozen_cup_sequencer() -> PhaseSequencer:
         {"approach/cup-upright": (0.105, 0.108), "hold/cup-above-target": (0.10, 0.12)},
         use_defaults=True,
     )
-    return PhaseSequencer(compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)})), DT)
+    return PhaseSequencer(
+        compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)}), held=PAPER_CUP), DT
+    )
 
 
 def test_a_phase_that_stands_still_outside_its_bounds_says_by_how_much():
@@ -224,7 +231,9 @@ def streamed_sequencer() -> PhaseSequencer:
         {"hold/min-rot-velocity": -0.5, "hold/cup-above-target": (0.10, 0.12)},
         use_defaults=True,
     )
-    return PhaseSequencer(compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)})), DT)
+    return PhaseSequencer(
+        compile_motion_frame(frame, FloatingObject({"cup": (0, 0, 0)}), held=PAPER_CUP), DT
+    )
 
 
 def test_phase_bounds_reach_the_active_phase_only():

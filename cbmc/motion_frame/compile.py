@@ -17,7 +17,15 @@ from cbmc.constraints import TaskConstraint, VelocityLimits
 from cbmc.controller import PhaseController
 from cbmc.errors import ConfigurationError
 from cbmc.kinematics import KinematicModel
-from cbmc.motion_frame.spec import BindError, MotionFrame, PhaseSpec
+from cbmc.motion_frame.spec import (
+    BindError,
+    ContainerGeometry,
+    Cylinder,
+    HeldContainer,
+    MotionFrame,
+    ObjectSpec,
+    PhaseSpec,
+)
 from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.tasks import AxisComponent, PointFeature, RelativePosition
 
@@ -44,6 +52,47 @@ def check_observed(frame: MotionFrame, observed_frames: Collection[str]) -> None
             )
 
 
+GEOMETRY_TOLERANCE_M = 5e-4
+"""A frame's cylinder agrees with the held container within this [m]."""
+
+
+def held_height(frame: MotionFrame, held: HeldContainer | None) -> float | None:
+    """The height [m] that the controlled object's ``height`` offsets stand for; raises
+    ``ConfigurationError`` if the frame's geometry disagrees with the container the scene
+    holds (``held``), or needs one and none is given."""
+    obj: ObjectSpec = frame.controlled_object
+    source = frame.source or "the motion frame"
+    geometry = obj.geometry
+    if isinstance(geometry, Cylinder):
+        if held is not None and (
+            abs(geometry.radius - held.radius) > GEOMETRY_TOLERANCE_M
+            or abs(geometry.height - held.height) > GEOMETRY_TOLERANCE_M
+        ):
+            raise ConfigurationError(
+                f"{source}: object {obj.name!r} is a cylinder of radius {geometry.radius} m "
+                f"and height {geometry.height} m, but the scene holds container "
+                f"{held.name!r} (lip radius {held.radius:.4f} m, height {held.height:.4f} m); "
+                "write 'geometry: {container: scene}' to take the scene's"
+            )
+        return geometry.height
+    if isinstance(geometry, ContainerGeometry):
+        if held is None:
+            if obj.uses_height:
+                raise ConfigurationError(
+                    f"{source}: object {obj.name!r} takes its height from the container "
+                    f"{geometry.container!r}; compile it against a scene (held=...)"
+                )
+            return None
+        if not geometry.from_scene and geometry.container != held.name:
+            raise ConfigurationError(
+                f"{source}: object {obj.name!r} is container {geometry.container!r}, but the "
+                f"scene holds {held.name!r}; run it with --container {geometry.container} or "
+                "write 'geometry: {container: scene}'"
+            )
+        return held.height
+    return held.height if held is not None else None
+
+
 def compile_motion_frame(
     frame: MotionFrame,
     model: KinematicModel,
@@ -52,13 +101,16 @@ def compile_motion_frame(
     dt: float = 0.001,
     controller_options: Mapping[str, Any] | None = None,
     observed_frames: Collection[str] | None = None,
+    held: HeldContainer | None = None,
 ) -> list[CompiledPhase]:
     """One ``PhaseController`` per phase of a bound frame, in order. A streamed parameter
     compiles to its start value (``initial`` or bound); ``PhaseBounds`` changes it later.
 
     ``observed_frames``: the frames whose poses the caller's observations will carry (a
     plant's scene); when given, every uncontrolled object of the frame must be one of them,
-    or the phases would run on observations that lack it (a zero command every cycle)."""
+    or the phases would run on observations that lack it (a zero command every cycle).
+    ``held``: the container the scene holds as the controlled object; the frame's geometry
+    is checked against it and its ``height`` offsets take its height (``held_height``)."""
     if not frame.is_bound:
         raise BindError(
             f"{frame.source or 'the motion frame'} has unbound placeholders: "
@@ -74,6 +126,7 @@ def compile_motion_frame(
         )
     if observed_frames is not None:
         check_observed(frame, observed_frames)
+    height = held_height(frame, held)
     points: dict[str, PointFeature] = {}
     vectors: dict[tuple[str, str], RelativePosition] = {}
 
@@ -82,7 +135,11 @@ def compile_motion_frame(
             obj_name, frame_name = ref.split(".", 1)
             obj = frame.object(obj_name)
             base = origin if obj.controlled else obj.name
-            points[ref] = PointFeature(base, obj.origin_offset(frame_name))
+            try:
+                offset = obj.origin_offset(frame_name, height if obj.controlled else None)
+            except ValueError as exc:
+                raise ConfigurationError(f"{frame.source or 'the motion frame'}: {exc}") from None
+            points[ref] = PointFeature(base, offset)
         return points[ref]
 
     def axis_frame(ref: str) -> str:

@@ -24,6 +24,7 @@ from cbmc.motion_frame.spec import (
     CHANNEL,
     CHANNEL_ALLOWED,
     GAIN,
+    HEIGHT,
     LENGTH,
     POSITION,
     RESERVED_NAMES,
@@ -34,6 +35,7 @@ from cbmc.motion_frame.spec import (
     WEIGHT,
     BoundValueError,
     ConstraintSpec,
+    ContainerGeometry,
     ConvergedSpec,
     Cylinder,
     EndSpec,
@@ -474,27 +476,33 @@ def _read_object(r: _Reader, name: str, node: yaml.Node) -> ObjectSpec | None:
     obj = ObjectSpec(name, geometry, tuple(frames), bool(controlled))
     for frame in frames:
         try:
-            obj.origin_offset(frame.name)
+            obj.origin_offset(frame.name, height=0.0)
         except ValueError as exc:
             r.problem(keys["frames"], f"{where}: {exc}", "parents ('from') must not form a loop")
             return None
     return obj
 
 
-def _read_geometry(r: _Reader, node: yaml.Node, where: str) -> Cylinder | SceneBody | None:
-    keys = r.mapping(node, f"{where} geometry", (), ("cylinder", "body"))
+def _read_geometry(
+    r: _Reader, node: yaml.Node, where: str
+) -> Cylinder | SceneBody | ContainerGeometry | None:
+    keys = r.mapping(node, f"{where} geometry", (), ("cylinder", "body", "container"))
     if keys is None:
         return None
     if len(keys) != 1:
         r.problem(
             node,
             f"{where} geometry must name exactly one shape",
-            "'cylinder: {radius: R, height: H}' or 'body: <scene body name>'",
+            "'cylinder: {radius: R, height: H}', 'body: <scene body name>' or "
+            "'container: <container name | scene>'",
         )
         return None
     if "body" in keys:
         body = r.string(keys["body"], f"{where} geometry body")
         return None if body is _INVALID else SceneBody(body)
+    if "container" in keys:
+        name = r.string(keys["container"], f"{where} geometry container")
+        return None if name is _INVALID else ContainerGeometry(name)
     dims = r.mapping(keys["cylinder"], f"{where} cylinder", ("radius", "height"))
     if dims is None or len(dims) != 2:
         return None
@@ -517,7 +525,7 @@ def _read_frames(r: _Reader, node: yaml.Node, where: str) -> list[FrameSpec] | N
         keys = r.mapping(frame_node, f"{where} frame {name!r}", ("offset",), ("from",))
         if keys is None or "offset" not in keys:
             continue
-        offset = r.numbers(keys["offset"], f"{where} frame {name!r} offset", 3, POSITION)
+        offset = _read_offset(r, keys["offset"], f"{where} frame {name!r} offset")
         parent = r.string(keys["from"], f"{where} frame {name!r} from") if "from" in keys else None
         if parent is not None and parent is not _INVALID and parent not in entries:
             r.problem(
@@ -529,6 +537,21 @@ def _read_frames(r: _Reader, node: yaml.Node, where: str) -> list[FrameSpec] | N
         if offset is not _INVALID and parent is not _INVALID:
             frames.append(FrameSpec(name, offset, parent))
     return frames if len(frames) == len(entries) else None
+
+
+def _read_offset(r: _Reader, node: yaml.Node, where: str) -> Any:
+    """Three numbers [m]; a component may be written ``height`` (the object's height)."""
+    if isinstance(node, yaml.SequenceNode) and len(node.value) == 3:
+        items = node.value
+        if any(isinstance(i, yaml.ScalarNode) and i.value == HEIGHT for i in items):
+            values = [
+                HEIGHT
+                if isinstance(item, yaml.ScalarNode) and item.value == HEIGHT
+                else r.number(item, f"{where}[{i}]", POSITION)
+                for i, item in enumerate(items)
+            ]
+            return _INVALID if _INVALID in values else tuple(values)
+    return r.numbers(node, where, 3, POSITION)
 
 
 # -- phases -----------------------------------------------------------------------------------

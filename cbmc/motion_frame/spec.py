@@ -198,21 +198,55 @@ class SceneBody:
 
 
 @dataclass(frozen=True)
+class ContainerGeometry:
+    """A pouring container by its name in the container registry (``cbmc containers``), or
+    ``"scene"``: whichever container the scene holds. Its dimensions come from the scene
+    when the frame is compiled (``HeldContainer``)."""
+
+    container: str
+
+    @property
+    def from_scene(self) -> bool:
+        return self.container == "scene"
+
+
+@dataclass(frozen=True)
+class HeldContainer:
+    """The container the controlled object is in the scene: its registry name, its lip's
+    inner radius [m] and its height [m] (outer bottom to lip). Compiling checks a frame's
+    geometry against it and resolves ``height`` offsets with it."""
+
+    name: str
+    radius: float
+    height: float
+
+
+HEIGHT = "height"
+"""An offset component written ``height``: the object's height (its geometry's), e.g. a
+top-centre frame ``offset: [0, 0, height]`` on any container."""
+
+
+@dataclass(frozen=True)
 class FrameSpec:
     """A frame of reference of an object: ``offset`` [m] from ``parent`` (another frame of
     the same object) or, with no parent, from the object's origin. Axes as the origin's."""
 
     name: str
-    offset: tuple[float, float, float]
+    offset: tuple[float | str, float | str, float | str]  # [m], or HEIGHT
     parent: str | None = None
 
 
 @dataclass(frozen=True)
 class ObjectSpec:
     name: str
-    geometry: Cylinder | SceneBody
+    geometry: Cylinder | SceneBody | ContainerGeometry
     frames: tuple[FrameSpec, ...]
     controlled: bool = False
+
+    @property
+    def uses_height(self) -> bool:
+        """Whether a frame offset is written ``height``."""
+        return any(v == HEIGHT for frame in self.frames for v in frame.offset)
 
     def frame(self, name: str) -> FrameSpec:
         for frame in self.frames:
@@ -220,8 +254,12 @@ class ObjectSpec:
                 return frame
         raise KeyError(name)
 
-    def origin_offset(self, name: str) -> tuple[float, float, float]:
-        """Offset [m] of frame ``name`` from the object's origin (following parents)."""
+    def origin_offset(self, name: str, height: float | None = None) -> tuple[float, float, float]:
+        """Offset [m] of frame ``name`` from the object's origin (following parents);
+        ``height`` [m] stands for the components written ``height`` (a cylinder's own height
+        when not given)."""
+        if height is None and isinstance(self.geometry, Cylinder):
+            height = self.geometry.height
         x = y = z = 0.0
         current: str | None = name
         seen: set[str] = set()
@@ -230,7 +268,13 @@ class ObjectSpec:
                 raise ValueError(f"frames of {self.name!r} form a cycle at {current!r}")
             seen.add(current)
             frame = self.frame(current)
-            x, y, z = x + frame.offset[0], y + frame.offset[1], z + frame.offset[2]
+            if HEIGHT in frame.offset and height is None:
+                raise ValueError(
+                    f"frame {current!r} of {self.name!r} is offset by the object's height, "
+                    "which its geometry takes from the scene: compile it with the scene's container"
+                )
+            dx, dy, dz = (height if v == HEIGHT else v for v in frame.offset)
+            x, y, z = x + dx, y + dy, z + dz  # type: ignore[operator]
             current = frame.parent
         return (x, y, z)
 

@@ -7,7 +7,13 @@ from typing import Any
 
 import yaml
 
-from cbmc.motion_frame.spec import VELOCITY_KEYS, Cylinder, MotionFrame, Param
+from cbmc.motion_frame.spec import (
+    VELOCITY_KEYS,
+    ContainerGeometry,
+    Cylinder,
+    MotionFrame,
+    Param,
+)
 
 
 def _param(param: Param) -> Any:
@@ -30,6 +36,8 @@ def to_document(frame: MotionFrame) -> dict[str, Any]:
             entry["geometry"] = {
                 "cylinder": {"radius": obj.geometry.radius, "height": obj.geometry.height}
             }
+        elif isinstance(obj.geometry, ContainerGeometry):
+            entry["geometry"] = {"container": obj.geometry.container}
         else:
             entry["geometry"] = {"body": obj.geometry.body}
         entry["frames"] = {

@@ -2,11 +2,19 @@
 
 The demonstrator says where it wants the cup each cycle; a tracking phase controller (cbmc's
 core: the cup's bottom position and axis held within a few millimetres of the targets, hard
-velocity limits) turns that into joint velocities. The protocol follows paper 002 Sec. IV-A:
-six fill conditions, six blocks of five repetitions per participant in a Latin-square order
-of conditions, random reachable cup positions, and one repeat of every demonstration the
-demonstrator believes failed. (The practice block is not simulated: these demonstrators do
-not learn.) Runner layer: brings cbmc and robots together.
+velocity limits) turns that into joint velocities. Two protocols:
+
+- ``paper002`` (``protocol``) follows paper 002 Sec. IV-A: six fill conditions, six blocks of
+  five repetitions per participant in a Latin-square order of conditions, random reachable
+  cup positions, and one repeat of every demonstration the demonstrator believes failed.
+  (The practice block is not simulated: these demonstrators do not learn.)
+- ``glass`` (``glass_protocol``): water into the glass on the scale from every training
+  container, as papers 000 and 004 record it: per container every pairing of four initial
+  fills with seven desired volumes (a share of the initial volume: paper 000's v_initial and
+  v_desired), and paper 004's four 100 ml drinks in a row from the two largest containers at
+  nine fills. No repeats: every pour is kept as it went.
+
+Runner layer: brings cbmc and robots together.
 """
 
 from __future__ import annotations
@@ -26,9 +34,11 @@ from cbmc.constraints import TaskConstraint, VelocityLimits
 from cbmc.controller import ControllerStatus, Observation, PhaseController
 from cbmc.kinematics import Pose
 from cbmc.robots.arm import load_arm
+from cbmc.robots.containers import CONTAINERS, DEFAULT_CONTAINER, container
 from cbmc.robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception
 from cbmc.robots.level_surface import LevelSurface
 from cbmc.robots.plant import PouringPlant
+from cbmc.robots.pouring_task import TARGET_ML
 from cbmc.robots.recording import EpisodeRecorder, EpisodeStore
 from cbmc.robots.scene import SceneConfig, attach_cup, build_scene, random_cup_xy
 from cbmc.runner.episode import episode_context, plant_outcome
@@ -39,10 +49,44 @@ FILLS = (0.20, 0.36, 0.52, 0.68, 0.84, 1.00)
 TRACKING_HALF_WIDTH = np.array([0.002, 0.002, 0.002, 0.003, 0.003, 0.003])
 """How closely the arm follows a teleoperator's target: position [m], axis rows [m]."""
 BLOCKS, REPETITIONS = 6, 5
+GLASS_FILLS = (0.4, 0.55, 0.7, 0.85)
+"""The glass protocol's initial fills of each container (paper 000's v_initial)."""
+GLASS_SHARES = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7)
+"""Its desired volumes, as shares of the initial volume (paper 000's v_desired)."""
+MIN_DESIRED_ML = 10.0
+"""No desired volume under this [ml] (the espresso cup's smallest shares)."""
+DRINKS_ML = (100.0, 100.0, 100.0, 100.0)
+"""Paper 004's four drinks in a row [ml]."""
+DRINK_SEQUENCES = (
+    ("paper002-cup", (0.55, 0.65, 0.75, 0.85, 0.9)),
+    ("beaker", (0.6, 0.7, 0.8, 0.9)),
+)
+"""The containers (the two that hold four drinks with room to spare) and their fills."""
+PROTOCOLS = ("paper002", "glass")
+LOWER_OVER_M = {"glass": 0.03}
+"""How much lower than over the maker the demonstrators hold the cup over a target [m]:
+water poured into a glass from close to its rim splashes out of it less."""
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One demonstration to run: who pours how much from which container in which scene."""
+
+    name: str
+    participant: int  # index into PARTICIPANTS
+    fill: float
+    seed: int
+    kind: str = "pancake"
+    container: str = DEFAULT_CONTAINER
+    goals_ml: tuple[float, ...] = (TARGET_ML,)
+    attrs: tuple[tuple[str, Any], ...] = ()  # recorded with the episode
+    repeat: bool = True  # one repeat when the demonstrator believes it failed
 
 
 @dataclass(frozen=True)
 class TrialSpec:
+    """A first attempt of paper 002's protocol."""
+
     participant: int
     block: int
     repetition: int
@@ -52,6 +96,14 @@ class TrialSpec:
     @property
     def name(self) -> str:
         return f"p{self.participant + 1}_b{self.block + 1}_r{self.repetition + 1}"
+
+    def trial(self) -> Trial:
+        attrs = (
+            ("condition", f"fill-{FILLS[self.condition]:.2f}"),
+            ("block", self.block + 1),
+            ("repetition", self.repetition + 1),
+        )
+        return Trial(self.name, self.participant, FILLS[self.condition], self.seed, attrs=attrs)
 
 
 def protocol(participants: int, seed: int = 0) -> list[TrialSpec]:
@@ -64,6 +116,48 @@ def protocol(participants: int, seed: int = 0) -> list[TrialSpec]:
                     TrialSpec(p, b, r, (p + b) % len(FILLS), seed * 100_000 + p * 1000 + b * 10 + r)
                 )
     return specs
+
+
+def glass_protocol(seed: int = 0) -> list[Trial]:
+    """The glass protocol (module docstring): 9 x 28 single pours and 9 x 4 drinks."""
+    trials = []
+    training = [c for c in CONTAINERS.values() if c.group == "training"]
+    for i, cup in enumerate(training):
+        k = 0
+        for fill in GLASS_FILLS:
+            v_initial = fill * cup.capacity_m3 * 1e6
+            for share in GLASS_SHARES:
+                desired = max(MIN_DESIRED_ML, round(share * v_initial, 1))
+                trials.append(
+                    Trial(
+                        f"{cup.name}_f{fill:.2f}_v{desired:.0f}",
+                        (i + k) % len(PARTICIPANTS),
+                        fill,
+                        seed * 100_000 + 50_000 + i * 1000 + k,
+                        kind="glass",
+                        container=cup.name,
+                        goals_ml=(desired,),
+                        attrs=(("style", "paper000"),),
+                        repeat=False,
+                    )
+                )
+                k += 1
+    for j, (name, fills) in enumerate(DRINK_SEQUENCES):
+        for k, fill in enumerate(fills):
+            trials.append(
+                Trial(
+                    f"{name}_f{fill:.2f}_drinks",
+                    (j + k) % len(PARTICIPANTS),
+                    fill,
+                    seed * 100_000 + 90_000 + j * 1000 + k,
+                    kind="glass",
+                    container=name,
+                    goals_ml=DRINKS_ML,
+                    attrs=(("style", "paper004"),),
+                    repeat=False,
+                )
+            )
+    return trials
 
 
 def tracking_controller(arm: Any, cup_height_m: float) -> PhaseController:
@@ -89,7 +183,7 @@ class TrackingCommander:
         config: SceneConfig,
     ) -> None:
         self.controller, self.perceive, self.person = controller, perceive, person
-        self.height = config.cup.height
+        self.height = config.cup.height_m
         self.done = False
         self.bounds = None  # no motion-frame phase for monitors or learners
 
@@ -114,47 +208,66 @@ def _perception(plant: PouringPlant) -> Perception:
     )
 
 
-def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> dict[str, Any]:
-    """One demonstration; returns the recorded data, its context and the outcome."""
-    rng = np.random.default_rng([spec.seed, attempt])
+def run_trial(
+    spec: TrialSpec | Trial, attempt: int = 0, max_time_s: float | None = None
+) -> dict[str, Any]:
+    """One demonstration; returns the recorded data, its context and the outcome.
+    ``max_time_s``: 40 s per drink unless given."""
+    trial = spec.trial() if isinstance(spec, TrialSpec) else spec
+    rng = np.random.default_rng([trial.seed, attempt])
     config = SceneConfig(
-        fill=FILLS[spec.condition], cup_xy=random_cup_xy(rng), seed=spec.seed + attempt
+        kind=trial.kind,
+        fill=trial.fill,
+        container=trial.container,
+        cup_xy=random_cup_xy(rng),
+        seed=trial.seed + attempt,
     )
-    arm = attach_cup(load_arm("panda"))
+    cup = config.cup
+    arm = attach_cup(load_arm("panda"), cup)
     plant = PouringPlant(build_scene(config, arm=arm))
-    controller = tracking_controller(arm, config.cup.height)
+    controller = tracking_controller(arm, cup.height_m)
     _, start = plant.cup_pose()
-    maker = plant.target_pose()[1]
-    onset = LevelSurface.of(config.cup.profile()).onset_deg(plant.reservoir.volume_m3)
+    target = plant.target_pose()[1]
+    surface = LevelSurface.of(cup.profile())
+    volume_ml = plant.reservoir.volume_m3 * 1e6
+
+    def onset_rad(left_ml: float) -> float:  # what they judge from the fill they see
+        return math.radians(surface.onset_deg(max(volume_ml - left_ml, 1.0) * 1e-6))
+
     person = NaiveDemonstrator(
-        PARTICIPANTS[spec.participant],
+        PARTICIPANTS[trial.participant],
         start,
-        maker,
+        target,
         plant.particle_volume_m3 * 1e6,
         rng,
         plant.dt,
-        onset_rad=math.radians(onset),
+        onset_rad=onset_rad,
+        goals_ml=trial.goals_ml,
+        further_m=cup.height_m - container(DEFAULT_CONTAINER).height_m,
+        target_radius_m=config.scene_kind.region(config).radius,
+        lower_m=LOWER_OVER_M.get(trial.kind, 0.0),
     )
     frames = {plant.scene.target_name: Pose(*plant.target_pose())}
     recorder = EpisodeRecorder(particle_rate_hz=20.0)
     commander = TrackingCommander(controller, lambda: _perception(plant), person, config)
-    run_loop(plant, commander, frames, max_time_s, settle_s=0.5, recorder=recorder)
+    limit = max_time_s if max_time_s is not None else 40.0 * len(trial.goals_ml)
+    run_loop(plant, commander, frames, limit, settle_s=0.5, recorder=recorder)
     counts = plant.counts()
     particle_ml = plant.particle_volume_m3 * 1e6
     outcome = plant_outcome(plant, person.done)
     attrs = episode_context(
         config,
         particle_ml,
-        maker,
+        target,
         outcome,
-        participant=PARTICIPANTS[spec.participant].name,
-        condition=f"fill-{FILLS[spec.condition]:.2f}",
-        block=spec.block + 1,
-        repetition=spec.repetition + 1,
+        participant=PARTICIPANTS[trial.participant].name,
         attempt=attempt,
+        goals_ml=list(trial.goals_ml),
+        drink_starts_s=list(person.drink_starts_s),
+        **dict(trial.attrs),
     )
     return {
-        "name": spec.name + (f"_repeat{attempt}" if attempt else ""),
+        "name": trial.name + (f"_repeat{attempt}" if attempt else ""),
         "data": recorder.data(plant.events.intervals()),
         "attrs": attrs,
         "believes_failed": person.believes_failed(counts.spilled > 0),
@@ -162,22 +275,39 @@ def run_trial(spec: TrialSpec, attempt: int = 0, max_time_s: float = 40.0) -> di
     }
 
 
-def run_spec(spec: TrialSpec) -> list[dict[str, Any]]:
-    """A trial and, if the demonstrator believes it failed, one repeat."""
-    first = run_trial(spec)
-    if not first["believes_failed"]:
+def run_spec(spec: TrialSpec | Trial) -> list[dict[str, Any]]:
+    """A trial and, if the demonstrator believes it failed (and the trial allows), one repeat."""
+    trial = spec.trial() if isinstance(spec, TrialSpec) else spec
+    first = run_trial(trial)
+    if not (first["believes_failed"] and trial.repeat):
         return [first]
-    return [first, run_trial(spec, attempt=1)]
+    return [first, run_trial(trial, attempt=1)]
 
 
 def generate(
-    out: str | Path, participants: int = 6, seed: int = 0, workers: int = 1, progress: bool = True
+    out: str | Path,
+    participants: int = 6,
+    seed: int = 0,
+    workers: int = 1,
+    progress: bool = True,
+    protocol_name: str = "paper002",
 ) -> Iterator[str]:
-    """Run the protocol, appending each finished demonstration to the store at ``out``;
-    demonstrations already in the store are skipped (a killed run resumes)."""
-    store = EpisodeStore(out, attrs={"format": "cbmc-episodes-1", "kind": "demonstrations"})
+    """Run the protocol (``PROTOCOLS``; ``participants`` counts for paper002 only),
+    appending each finished demonstration to the store at ``out``; demonstrations already in
+    the store are skipped (a killed run resumes)."""
+    if protocol_name not in PROTOCOLS:
+        raise ValueError(f"protocol {protocol_name!r}: use one of {', '.join(PROTOCOLS)}")
+    store = EpisodeStore(
+        out,
+        attrs={"format": "cbmc-episodes-1", "kind": "demonstrations", "protocol": protocol_name},
+    )
     done = {name.split("_repeat")[0] for name in store.episodes()}
-    todo = [spec for spec in protocol(participants, seed) if spec.name not in done]
+    trials = (
+        [spec.trial() for spec in protocol(participants, seed)]
+        if protocol_name == "paper002"
+        else glass_protocol(seed)
+    )
+    todo = [trial for trial in trials if trial.name not in done]
     start, finished = time.perf_counter(), 0
     with ProcessPoolExecutor(max_workers=workers) as pool:
         futures = [pool.submit(run_spec, spec) for spec in todo]

@@ -18,13 +18,15 @@ import numpy as np
 from cbmc.kinematics import Pose
 from cbmc.learners.segmentation import Segmentation, segment
 from cbmc.motion_frame import MotionFrame, PhaseRecord, PhaseSequencer, compile_motion_frame
-from cbmc.motion_frame.compile import check_observed
+from cbmc.motion_frame.compile import check_observed, held_height
 from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.robots.arm import load_arm
+from cbmc.robots.containers import DEFAULT_CONTAINER
 from cbmc.robots.events import Interval, interval_rows
 from cbmc.robots.liquid import ParticleCounts
 from cbmc.robots.plant import PouringPlant
 from cbmc.robots.scene import SceneConfig, attach_cup, build_scene, random_cup_xy
+from cbmc.runner.held import held_container
 from cbmc.runner.loop import Monitor, run_loop
 
 
@@ -136,10 +138,14 @@ def _rounded(interval: dict[str, Any]) -> dict[str, Any]:
     return {**interval, "start_s": _ms(interval["start_s"]), "end_s": _ms(interval["end_s"])}
 
 
-def scene_for_seed(seed: int, fill: float, kind: str = "pancake") -> SceneConfig:
+def scene_for_seed(
+    seed: int, fill: float, kind: str = "pancake", container: str = DEFAULT_CONTAINER
+) -> SceneConfig:
     """A random reachable cup start position drawn from ``seed``."""
     rng = np.random.default_rng(seed)
-    return SceneConfig(kind=kind, fill=fill, cup_xy=random_cup_xy(rng), seed=seed)
+    return SceneConfig(
+        kind=kind, fill=fill, container=container, cup_xy=random_cup_xy(rng), seed=seed
+    )
 
 
 class TargetFrames(Mapping[str, Pose]):
@@ -179,10 +185,14 @@ def run_episode(
     import time
 
     wall = time.perf_counter()
-    check_observed(frame, config.observed_frames)  # before any work: a clear error
-    arm = attach_cup(load_arm("panda"))  # the controller's model; also places the cup (IK)
+    check_observed(frame, config.observed_frames)  # before any work: clear errors
+    held = held_container(config.cup)
+    held_height(frame, held)
+    arm = attach_cup(
+        load_arm("panda"), config.cup
+    )  # the controller's model; also places the cup (IK)
     plant = PouringPlant(build_scene(config, arm=arm))
-    phases = compile_motion_frame(frame, arm, solver=solver, dt=plant.dt)
+    phases = compile_motion_frame(frame, arm, solver=solver, dt=plant.dt, held=held)
     sequencer = PhaseSequencer(phases, plant.dt)
     frames: Mapping[str, Pose] = (
         TargetFrames(plant)
@@ -310,8 +320,9 @@ def episode_context(
         "cup_start_xy_m": list(config.cup_xy),
         "seed": config.seed,
         "particle_ml": particle_ml,
+        "container": config.cup.name,
         "capacity_ml": config.cup.capacity_m3 * 1e6,
-        "cup_height_m": config.cup.height,
+        "cup_height_m": config.cup.height_m,
         "target_pos_m": [float(v) for v in target_pos_m],
         "dt_s": 0.001,
         "code_version": __version__,

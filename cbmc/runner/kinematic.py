@@ -22,7 +22,9 @@ from cbmc import motionframes
 from cbmc.kinematics import Pose
 from cbmc.motion_frame import PhaseRecord, PhaseSequencer, compile_motion_frame, load_motion_frame
 from cbmc.qp.backends import DEFAULT_SOLVER
+from cbmc.robots.containers import DEFAULT_CONTAINER, container
 from cbmc.robots.kinematic import KinematicPlant
+from cbmc.runner.held import held_container
 from cbmc.runner.loop import run_loop
 
 # A comfortable Panda configuration [rad]; the cup is attached so that it is upright here.
@@ -73,7 +75,10 @@ def run_kinematic(
 
     path = Path(frame_path) if frame_path else Path(str(motionframes.directory() / "pour.yaml"))
     frame = load_motion_frame(path).bind({}, use_defaults=True)
-    phases = compile_motion_frame(frame, arm, solver=solver, dt=dt, observed_frames=(MAKER,))
+    held = held_container(container(DEFAULT_CONTAINER))
+    phases = compile_motion_frame(
+        frame, arm, solver=solver, dt=dt, observed_frames=(MAKER,), held=held
+    )
     sequencer = PhaseSequencer(phases, dt)
     print(
         f"{path.name} (default bounds) on the kinematic Panda, solver {solver}; "
