@@ -68,6 +68,14 @@ def duration_s(text: str) -> float:
     return value
 
 
+def rate_hz(text: str) -> float:
+    """A sampling rate [Hz] in (0, 1000] (the plant steps at 1 kHz)."""
+    value = _number(text)
+    if not 0.0 < value <= 1000.0:
+        raise argparse.ArgumentTypeError(f"{text} Hz is outside (0, 1000] Hz (a sampling rate)")
+    return value
+
+
 def existing_file(text: str) -> Path:
     """A file that exists and can be read."""
     path = Path(text)

@@ -140,6 +140,37 @@ def _view(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
+def _demos_sequences(args: argparse.Namespace) -> int:
+    from cbmc.robots.recording import EpisodeStore
+    from cbmc.runner.sequence_export import export_sequence_set
+
+    if not EpisodeStore(args.file).episodes():
+        raise CbmcError(f"{args.file}: holds no recorded episode")
+    summary = export_sequence_set(args.file, args.out, rate_hz=args.rate)
+    print(
+        f"{summary['pours']} pours of {summary['episodes']} episodes -> {args.out}"
+        + (f" ({len(summary['skipped'])} never tilted)" if summary["skipped"] else "")
+    )
+    return 0
+
+
+def _demos_info(args: argparse.Namespace) -> int:
+    import json
+
+    from cbmc.learners.sequence_set import sequence_set_info
+
+    info = sequence_set_info(args.file)
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(
+            f"{args.file}: {info['episodes']} pours at {info['rate_hz']:g} Hz from "
+            f"{len(info['containers'])} containers ({', '.join(info['containers'])}); "
+            f"channels: {', '.join(info['channels'])}"
+        )
+    return 0
+
+
 def _demos_features(args: argparse.Namespace) -> int:
     from cbmc.learners.features import rows_from_store, write_table
     from cbmc.motion_frame import load_motion_frame
@@ -406,6 +437,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="motion frame whose phase names label the columns (default: pour.yaml)",
     )
     features.set_defaults(run=_demos_features)
+    sequences = demo_commands.add_parser(
+        "sequences", help="cut recorded glass demonstrations into the sequence data set (HDF5)"
+    )
+    sequences.add_argument("file", metavar="FILE.h5", type=arguments.existing_file)
+    sequences.add_argument("--out", required=True, metavar="OUT.h5", type=arguments.output_file)
+    sequences.add_argument(
+        "--rate", type=arguments.rate_hz, default=60.0, help="samples per second (paper 000: 60)"
+    )
+    sequences.set_defaults(run=_demos_sequences)
+    info = demo_commands.add_parser("info", help="what a sequence data set holds")
+    info.add_argument("file", metavar="FILE.h5", type=arguments.existing_file)
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+    info.set_defaults(run=_demos_info)
     train = commands.add_parser("train", help="fit a learner on a feature table (joblib)")
     train.add_argument("--learner", default="rf", choices=list(LEARNERS))
     train.add_argument("--table", type=arguments.existing_file, help=TABLE_HELP)
@@ -478,12 +522,22 @@ def build_parser() -> argparse.ArgumentParser:
 def user_errors() -> tuple[type[Exception], ...]:
     """The exceptions a user's input can cause, from cbmc and from its leaf packages (which
     do not import cbmc's errors): each is printed as one line, exit status 2."""
+    from cbmc.learners.sequence_set import SequenceSetError
+    from cbmc.learners.sequences import SequenceError
     from cbmc.learners.table import TableError
     from cbmc.robots.errors import RobotModelError
     from cbmc.robots.recording import RecordingError
     from cbmc.robots.urdf import RobotDescriptionError
 
-    return (CbmcError, TableError, RobotModelError, RobotDescriptionError, RecordingError)
+    return (
+        CbmcError,
+        TableError,
+        RobotModelError,
+        RobotDescriptionError,
+        RecordingError,
+        SequenceError,
+        SequenceSetError,
+    )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -7,14 +7,16 @@ follow. It sees only what a person would: whether liquid is leaving the cup (wit
 delay), a noisy impression of how much has left, and whether the cup is on the table. It
 knows nothing of learners; what it pours or spills comes from the physics.
 
-Its plan: lift, carry the cup along a wavy path to its personal spot above and behind the
-maker, tilt at its personal rate, slowing down a little before the tilt at which it expects
-the liquid (a person sees how full the cup is: the level surface's onset for that fill,
-misjudged by a few degrees), until it perceives liquid leaving, hold (tilting a little
-further if the flow stops) until it believes about 54.75 ml have left (or the volume it is
-asked for), tilt back, carry the cup back and set it down. Asked for several drinks in a row
-(paper 004's four 100 ml drinks), it tilts back upright after each, waits a moment over the
-glass and pours the next, judging the onset anew for what it believes is left in the cup.
+Its plan: lift (clear of the target), carry the cup along a wavy path to its personal spot
+above and behind the maker, tilt at its personal rate, slowing down a little before the tilt
+at which it expects the liquid (a person sees how full the cup is: the level surface's onset
+for that fill, misjudged by a few degrees), until it perceives liquid leaving, hold (tilting
+a little further if the flow stops) until it believes about 54.75 ml have left (or the
+volume it is asked for), tilt back, carry the cup back and set it down. Over a glass it aims
+the cup's lip, not its bottom, and keeps the lip over the glass as it tilts. Asked for
+several drinks in a row (paper 004's four 100 ml drinks), it tilts back upright after each,
+waits a moment over the glass and pours the next, judging the onset anew for what it
+believes is left in the cup.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ SLOW_BEFORE_RAD = math.radians(12.0)  # how far before the expected onset they s
 ONSET_MISJUDGED_RAD = math.radians(4.0)  # the spread of where they expect it (1 sigma)
 TRICKLE_ML_S = 10.0  # a flow they see slower than this [ml/s] makes them tilt on
 DEFAULT_ONSET_RAD = math.radians(70.0)  # where they expect the liquid unless told
+LIP_SHORT_M = 0.01  # how far short of the target's centre a person aiming the lip holds it
+CLEARANCE_M = 0.05  # how far above the target's top they lift the cup before carrying it
 PAUSE_S = 1.0  # how long they wait upright over the glass between two drinks
 
 
@@ -118,6 +122,7 @@ class NaiveDemonstrator:
         further_m: float = 0.0,
         target_radius_m: float = 0.1,
         lower_m: float = 0.0,
+        lip_m: tuple[float, float] | None = None,
     ) -> None:
         """``onset_rad``: the tilt at which the liquid's level surface reaches the lip, what
         the person judges (with ``ONSET_MISJUDGED_RAD``) from the fill they see; or a function
@@ -126,15 +131,22 @@ class NaiveDemonstrator:
         target than with paper 002's cup they hold the cup's bottom (a taller cup's lip
         reaches further when tilted) [m]. ``target_radius_m``: the size of what they pour
         onto or into; they aim sideways within a tenth of it (1 sigma) [m]. ``lower_m``: how
-        much lower than their habit they hold it (close to a glass's rim) [m]."""
+        much lower than their habit they hold it (close to a glass's rim) [m]. ``lip_m``:
+        (height, lip radius) of the cup [m] for a person who aims its lip, not their habit:
+        the cup's bottom so far behind the target that the lip is over it, ``LIP_SHORT_M``
+        short of its centre, at the tilt where they expect the liquid, and kept there as
+        they tilt further (over a glass)."""
         self.style = style.trial(rng)
         self.rng = rng
         self.dt = dt
         self.start = np.asarray(start_pos, dtype=float)
-        behind = self.style.behind_m + further_m
-        above = self.style.height_m - lower_m
-        spot = np.asarray(maker_pos, dtype=float) + [-behind, 0.0, above]
-        self.spot = spot + [0.0, 0.1 * target_radius_m * rng.normal(), 0.0]
+        self._target = np.asarray(maker_pos, dtype=float)
+        self._further, self._lip = further_m, lip_m
+        self._above = self.style.height_m - lower_m
+        self._aside = 0.1 * target_radius_m * rng.normal()
+        # lift clear of the target first (a glass stands higher than the cup's bottom)
+        self.lift_to = self.start + [0.0, 0.0, 0.08]
+        self.lift_to[2] = max(self.lift_to[2], float(maker_pos[2]) + CLEARANCE_M)
         self.particle_ml = particle_ml
         if not goals_ml or min(goals_ml) <= 0.0:
             raise ValueError(f"goals_ml must be positive volumes, got {list(goals_ml)}")
@@ -144,7 +156,6 @@ class NaiveDemonstrator:
         self.drink_starts_s: list[float] = []  # when each drink's tilt began [s]
         self._drink_base_ml = 0.0  # what they believed had left when this drink began
         self._onset = onset_rad if callable(onset_rad) else (lambda _left_ml: onset_rad)
-        self._misjudged = ONSET_MISJUDGED_RAD * float(rng.normal())
         self.step = Step.LIFT
         self.position = self.start.copy()
         self.angle = 0.0  # tilt about world y [rad]
@@ -154,9 +165,21 @@ class NaiveDemonstrator:
         self._seen = 0  # particles noticed leaving so far
         self._flow_window: list[tuple[float, int]] = []
         self._phase = rng.uniform(0, 2 * math.pi, 3)
+        self._misjudged = ONSET_MISJUDGED_RAD * float(rng.normal())
         self.expected_onset_rad = self._onset(0.0) + self._misjudged
+        self.spot = self._spot()
         self.believed_ml = 0.0
         self._now_s = 0.0
+
+    def _spot(self) -> np.ndarray:
+        """Where they hold the cup's bottom while pouring [m]."""
+        if self._lip is None:
+            behind = self.style.behind_m + self._further
+        else:  # the lip over the target at the tilt where they expect the liquid, or beyond
+            height, radius = self._lip
+            theta = min(max(self.expected_onset_rad, self.angle, 0.0), math.pi)
+            behind = height * math.sin(theta) + radius * math.cos(theta) + LIP_SHORT_M
+        return self._target + [-behind, self._aside, self._above]
 
     @property
     def axis(self) -> np.ndarray:
@@ -188,7 +211,7 @@ class NaiveDemonstrator:
         seen = self._perceived_left(p)
         self.believed_ml = seen * self.particle_ml * (1.0 + s.volume_bias)
         if self.step is Step.LIFT:
-            if self._move_towards(self.start + [0.0, 0.0, 0.08], 0.5 * s.speed_m_s):
+            if self._move_towards(self.lift_to, 0.5 * s.speed_m_s):
                 self._next(Step.CARRY)
         elif self.step is Step.CARRY:
             wobble = s.path_noise_m * np.sin(2 * math.pi * 0.7 * self._t_step + self._phase)
@@ -215,10 +238,13 @@ class NaiveDemonstrator:
                 more = self.drink + 1 < len(self.goals_ml)
                 self._next(Step.PAUSE if more else Step.RETURN)
         elif self.step is Step.PAUSE:  # upright over the glass: the next drink
-            if self._t_step >= PAUSE_S:
+            if self._t_step < self.dt:  # they judge the onset anew and where to hold the cup
+                self.expected_onset_rad = self._onset(self.believed_ml) + self._misjudged
+                self.spot = self._spot()
+            at_spot = self._move_towards(self.spot, 0.5 * s.speed_m_s)
+            if self._t_step >= PAUSE_S and at_spot:
                 self.drink += 1
                 self._drink_base_ml = self.believed_ml
-                self.expected_onset_rad = self._onset(self.believed_ml) + self._misjudged
                 self._next(Step.TILT)
         elif self.step is Step.RETURN:
             if self._move_towards(self.start + [0.0, 0.0, 0.06], s.speed_m_s):
@@ -227,6 +253,8 @@ class NaiveDemonstrator:
             self._move_towards(self.start + [0.0, 0.0, -0.002], 0.05)
             if p.cup_supported and self._t_step > 0.5:
                 self._next(Step.DONE)
+        if self._lip is not None and self.step in (Step.TILT, Step.HOLD, Step.TILT_BACK):
+            self.position[0] = self._spot()[0]  # the lip stays over the target
         return self.position.copy(), self.axis
 
     def _expected_more_ml(self, now_s: float, seen: int) -> float:

@@ -66,6 +66,9 @@ PROTOCOLS = ("paper002", "glass")
 LOWER_OVER_M = {"glass": 0.03}
 """How much lower than over the maker the demonstrators hold the cup over a target [m]:
 water poured into a glass from close to its rim splashes out of it less."""
+AIM_LIP = frozenset({"glass"})
+"""Targets over which the demonstrators aim the cup's lip (a glass is small: where the bottom
+is held by habit, the lip of a tall or wide cup misses it)."""
 
 
 @dataclass(frozen=True)
@@ -246,6 +249,7 @@ def run_trial(
         further_m=cup.height_m - container(DEFAULT_CONTAINER).height_m,
         target_radius_m=config.scene_kind.region(config).radius,
         lower_m=LOWER_OVER_M.get(trial.kind, 0.0),
+        lip_m=(cup.height_m, cup.lip_radius_m + cup.wall_m) if trial.kind in AIM_LIP else None,
     )
     frames = {plant.scene.target_name: Pose(*plant.target_pose())}
     recorder = EpisodeRecorder(particle_rate_hz=20.0)
