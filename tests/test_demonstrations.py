@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from cbmc.robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception, Step
-from cbmc.runner.demonstrations import FILLS, protocol, run_trial
+from cbmc.robots.containers import CONTAINERS
+from cbmc.runner.demonstrations import FILLS, glass_protocol, protocol, run_trial
 
 
 def test_protocol_is_six_blocks_of_five_in_latin_square_order():
@@ -38,6 +39,58 @@ def test_demonstrator_reacts_to_leaving_only_after_its_delay():
         person.target(Perception(t, np.zeros(3), left_cup=5, cup_supported=False))
     assert person.step is not Step.TILT
     assert t >= 0.05 + person.style.reaction_s - 0.06  # about its reaction time after
+
+
+def test_glass_protocol_pours_at_least_280_times_from_every_training_container():
+    trials = glass_protocol(0)
+    pours = [(t, goal) for t in trials for goal in t.goals_ml]
+    assert len(pours) >= 280
+    training = {c.name for c in CONTAINERS.values() if c.group == "training"}
+    assert {t.container for t in trials} == training and len(training) >= 9
+    assert all(t.kind == "glass" and not t.repeat for t in trials)
+    for t in trials:  # never more asked for than the container holds
+        assert sum(t.goals_ml) < t.fill * CONTAINERS[t.container].capacity_m3 * 1e6
+    drinks = [t for t in trials if len(t.goals_ml) == 4]
+    assert drinks and all(t.goals_ml == (100.0,) * 4 for t in drinks)
+    assert len({t.name for t in trials}) == len({t.seed for t in trials}) == len(trials)
+
+
+def _pour_by_perception(person: NaiveDemonstrator, ml_per_s: float, limit_s: float = 60.0):
+    """Drive a demonstrator with a made-up plant: liquid leaves at ``ml_per_s`` while the cup
+    is tilted past 40 degrees; returns the volume that left during each drink [ml]."""
+    t, left_ml, per_drink = 0.0, 0.0, [0.0]
+    while not person.done and t < limit_s:
+        t += person.dt
+        if person.angle > 0.7:
+            left_ml += ml_per_s * person.dt
+            per_drink[-1] += ml_per_s * person.dt
+        if person.step is Step.PAUSE and per_drink[-1] > 0:
+            per_drink.append(0.0)
+        position = person.position
+        supported = person.step is Step.SET_DOWN and person._t_step > 0.6
+        person.target(Perception(t, position, int(left_ml / person.particle_ml), supported))
+    return per_drink
+
+
+def test_a_demonstrator_pours_drinks_in_a_row_tilting_back_between_them():
+    rng = np.random.default_rng(3)
+    goals = (100.0, 100.0, 100.0, 100.0)
+    style = PARTICIPANTS[3]
+    person = NaiveDemonstrator(
+        style, np.zeros(3), np.array([0.3, 0.0, 0.14]), 0.736, rng, goals_ml=goals,
+        onset_rad=lambda left_ml: 0.8 + left_ml / 1000.0, lip_m=(0.108, 0.054),
+        target_radius_m=0.04,
+    )  # fmt: skip
+    per_drink = _pour_by_perception(person, ml_per_s=40.0)
+    assert person.done and len(person.drink_starts_s) == 4
+    assert np.all(np.diff(person.drink_starts_s) > 1.0)  # a pause upright between drinks
+    assert len([v for v in per_drink if v > 0]) == 4
+    for volume in per_drink[:4]:  # each near 100 ml: its volume impression is off by its bias
+        assert 40.0 < volume < 200.0
+    # it lifted clear of the target's top before carrying the cup
+    assert person.lift_to[2] >= 0.14 + 0.05 - 1e-12
+    with pytest.raises(ValueError, match="goals_ml must be positive"):
+        NaiveDemonstrator(style, np.zeros(3), np.zeros(3), 0.7, rng, goals_ml=(50.0, 0.0))
 
 
 def test_one_demonstration_in_the_plant_is_a_full_pour():

@@ -163,9 +163,18 @@ def glass_protocol(seed: int = 0) -> list[Trial]:
     return trials
 
 
-def tracking_controller(arm: Any, cup_height_m: float) -> PhaseController:
-    """Cup bottom position (3 rows) and cup axis (3 rows of e3 = C_T - C_B) near targets."""
-    bottom, top = PointFeature("cup"), PointFeature("cup", (0.0, 0.0, cup_height_m))
+def axis_lever_m() -> float:
+    """The length of the axis rows of the tracking controller [m]: paper 002's cup height
+    for every container, so that an angle costs the same whatever the cup (with the cup's
+    own height a small cup's axis gives way to its position, 8 degrees while lifting)."""
+    return container(DEFAULT_CONTAINER).height_m
+
+
+def tracking_controller(arm: Any, lever_m: float | None = None) -> PhaseController:
+    """Cup bottom position (3 rows) and cup axis (3 rows of a point ``lever_m`` up the axis
+    less the bottom, e3 = C_T - C_B for paper 002's cup) near targets."""
+    lever_m = axis_lever_m() if lever_m is None else lever_m
+    bottom, top = PointFeature("cup"), PointFeature("cup", (0.0, 0.0, lever_m))
     axis = RelativePosition(top, bottom)
     rows = [AxisComponent(bottom, a) for a in "xyz"] + [AxisComponent(axis, a) for a in "xyz"]
     constraints = [TaskConstraint(row, -1.0, 1.0, gain=4.0) for row in rows]
@@ -186,7 +195,7 @@ class TrackingCommander:
         config: SceneConfig,
     ) -> None:
         self.controller, self.perceive, self.person = controller, perceive, person
-        self.height = config.cup.height_m
+        self.height = axis_lever_m()
         self.done = False
         self.bounds = None  # no motion-frame phase for monitors or learners
 
@@ -228,7 +237,7 @@ def run_trial(
     cup = config.cup
     arm = attach_cup(load_arm("panda"), cup)
     plant = PouringPlant(build_scene(config, arm=arm))
-    controller = tracking_controller(arm, cup.height_m)
+    controller = tracking_controller(arm)
     _, start = plant.cup_pose()
     target = plant.target_pose()[1]
     surface = LevelSurface.of(cup.profile())

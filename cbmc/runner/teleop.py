@@ -109,7 +109,7 @@ def record_interactive(
     config = scene_for_seed(seed, fill)
     arm = attach_cup(load_arm("panda"), config.cup)
     plant = PouringPlant(build_scene(config, arm=arm))
-    controller = tracking_controller(arm, config.cup.height_m)
+    controller = tracking_controller(arm)
     teleop = KeyboardTeleop(plant.cup_pose()[1] + [0.0, 0.0, 0.002])
     frames = {plant.scene.target_name: Pose(*plant.target_pose())}
     recorder = EpisodeRecorder(particle_rate_hz=20.0)
