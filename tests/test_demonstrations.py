@@ -7,8 +7,8 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from cbmc.robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception, Step
 from cbmc.robots.containers import CONTAINERS
+from cbmc.robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception, Step
 from cbmc.runner.demonstrations import FILLS, glass_protocol, protocol, run_trial
 
 
