@@ -26,6 +26,7 @@ import numpy as np
 from cbmc import Observation, PhaseController, Pose, PouringTasks, TaskConstraint, VelocityLimits
 from cbmc.qp import DEFAULT_SOLVER, QPBackend, SolveOutcome
 from cbmc.robots import PinocchioArm, load_arm
+from cbmc.robots.containers import container
 
 STARTS = [
     np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8]),
@@ -34,9 +35,11 @@ STARTS = [
 ]
 MAKER = Pose(np.eye(3), np.array([0.5, 0.1, 0.25]))
 
+CUP_H = container("paper002-cup").height_m  # paper 002's cup [m]
+
 
 def phase1(arm: PinocchioArm, solver: str, fused: bool = True) -> PhaseController:
-    tasks = PouringTasks.build("cup", "maker")
+    tasks = PouringTasks.build("cup", "maker", CUP_H)
     lower = [-0.01, -0.01, 0.20, -0.005, -0.005, 0.105]
     upper = [0.01, 0.01, 0.22, 0.005, 0.005, 0.108]
     rows = tasks.components("e1") + tasks.components("e3")

@@ -19,7 +19,6 @@ from cbmc.motion_frame import (
 )
 from cbmc.qp.backends import available_solvers
 from cbmc.tasks import (
-    PAPER_CUP_HEIGHT_M,
     AxisComponent,
     PointFeature,
     PouringTasks,
@@ -38,7 +37,6 @@ __all__ = [
     "compile_motion_frame",
     "load_motion_frame",
     "DEFAULT_MU",
-    "PAPER_CUP_HEIGHT_M",
     "AxisComponent",
     "CbmcError",
     "ConfigurationError",

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from cbmc.learners.segmentation import PHASES, Segmentation, segment
+from cbmc.learners.table import TableError
 
 POINT_ROWS = {  # pour.yaml's constraint names of the nine relative-position rows
     "e1": ("cup-bottom-behind-maker", "cup-bottom-left-maker", "cup-bottom-above-maker"),
@@ -47,7 +48,7 @@ class Trajectory:
     cup_axis: np.ndarray  # (T, 3) the cup's z axis (unit)
     cup_twist: np.ndarray  # (T, 6) [v; omega]
     target_pos: np.ndarray  # (3,) the maker's top centre M_T
-    cup_height_m: float = 0.108
+    cup_height_m: float  # [m] the container's (C_T = C_B + h axis)
 
 
 def quat_to_axis(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -160,7 +161,7 @@ def rows_from_store(
             cup_axis=quat_to_axis(np.asarray(obs["cup_quat_wxyz"], dtype=float)),
             cup_twist=np.asarray(obs["cup_twist"], dtype=float),
             target_pos=np.asarray(attrs["target_pos_m"], dtype=float),
-            cup_height_m=float(attrs.get("cup_height_m", 0.108)),
+            cup_height_m=_cup_height(attrs, path, name),
         )
         events = data.get("events", {})
         segmentation = segment(events, float(traj.time_s[-1]))
@@ -190,3 +191,10 @@ def write_table(rows: Iterable[Mapping[str, Any]], path: str | Path) -> int:
         writer.writeheader()
         writer.writerows(rows)
     return len(rows)
+
+
+def _cup_height(attrs: Mapping[str, Any], path: str | Path, name: str) -> float:
+    """The recorded container height [m] of an episode (every episode records it)."""
+    if "cup_height_m" not in attrs:
+        raise TableError(f"{path}: episode {name!r} records no cup_height_m; record it again")
+    return float(attrs["cup_height_m"])

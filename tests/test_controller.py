@@ -22,14 +22,15 @@ from cbmc import (
 from cbmc.controller import ANGULAR_ROWS as ANGULAR
 from cbmc.controller import LINEAR_ROWS as LINEAR
 from cbmc.robots import FloatingObject, configuration_from_pose
+from cbmc.robots.containers import container
 
 NATIVE = ["osqp", "daqp", "proxqp"]
-H = 0.108
+H = container("paper002-cup").height_m  # paper 002's cup [m]
 MAKER = Pose(np.eye(3), np.array([0.5, 0.0, 0.1]))
 
 
 def pouring_constraints(e1_target, e3_target, e1_half=0.02, e3_half=0.01, tasks=None):
-    tasks = tasks or PouringTasks.build("cup", "maker")
+    tasks = tasks or PouringTasks.build("cup", "maker", H)
     rows = tasks.components("e1") + tasks.components("e3")
     centres = np.concatenate([e1_target, e3_target])
     halves = [e1_half] * 3 + [e3_half] * 3
@@ -104,7 +105,7 @@ def test_heavier_constraint_wins_a_contradiction(solver):
     """Two constraints ask for e1.z = 0.3 (w_t = 10) and e1.z = 0.1 (w_t = 1). At rest the
     QP's optimality gives z = ((w1 + mu) g1 + (w2 + mu) g2) / (w1 + w2 + 2 mu)."""
     cup = FloatingObject({"cup": (0, 0, 0)})
-    z_rows = PouringTasks.build("cup", "maker").components("e1")[2]
+    z_rows = PouringTasks.build("cup", "maker", H).components("e1")[2]
     mu, w1, w2 = 0.001, 10.0, 1.0
     controller = PhaseController(
         cup,
@@ -138,7 +139,7 @@ def test_redundant_arm_gets_the_minimum_cost_command(panda, solver, options, rto
     """7 joints, 3 equality-like rows: argmin mu|c|^2 + (w + mu)|eps|^2, J c + eps = b has the
     closed form c = J^T (J J^T + mu / (w + mu) I)^-1 b (box inactive)."""
     rng = np.random.default_rng(4)
-    e1 = PouringTasks.build("cup", "maker").e1
+    e1 = PouringTasks.build("cup", "maker", H).e1
     for _ in range(5):
         q = random_configuration(panda, rng)
         panda.update(q)
@@ -183,7 +184,7 @@ def test_hard_limits_hold_over_10000_random_cycles(panda, solver):
     dt = 0.001
     lo, hi = panda.position_limits
     v_lo, v_hi = panda.velocity_limits
-    tasks = PouringTasks.build("cup", "maker")
+    tasks = PouringTasks.build("cup", "maker", H)
     q = rng.uniform(lo, hi)
     controller = None
     worst_box = worst_cartesian = worst_joint = 0.0
@@ -361,7 +362,7 @@ def test_generic_qpsolvers_backend_is_reachable_by_name(cup):
 )
 def test_bad_constraints_raise_configuration_error(build, message):
     with pytest.raises(ConfigurationError, match=message):
-        build(PouringTasks.build())
+        build(PouringTasks.build("cup", "maker", H))
 
 
 def test_bad_controller_setups_raise_configuration_error(cup):
@@ -398,7 +399,7 @@ def test_gain_and_weights_set_the_convergence_rate(solver, gain):
     gives c = gain (g - e) (w + mu) / (w + 2 mu), so after N steps of dt,
     e_N - g = (e0 - g) (1 - dt gain (w + mu) / (w + 2 mu))^N."""
     cup = FloatingObject({"cup": (0, 0, 0)})
-    z_row = PouringTasks.build("cup", "maker").components("e1")[2]
+    z_row = PouringTasks.build("cup", "maker", H).components("e1")[2]
     w, mu, g, dt, steps = 2.0, 0.001, 0.25, 0.001, 600
     controller = PhaseController(
         cup,

@@ -79,7 +79,9 @@ def synthetic() -> Trajectory:
     pos = np.array([0.3, -0.2, 0.0]) + np.cumsum(v, axis=0) * dt
     angle = np.cumsum(w[:, 1]) * dt
     axis = np.stack([np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=1)
-    return Trajectory(t, pos, axis, np.hstack([v, w]), target_pos=np.array([0.5, 0.1, 0.02]))
+    return Trajectory(
+        t, pos, axis, np.hstack([v, w]), target_pos=np.array([0.5, 0.1, 0.02]), cup_height_m=0.108
+    )
 
 
 def test_phase_parameters_of_a_known_trajectory():
@@ -115,7 +117,7 @@ def test_deepest_tilt_pose_of_the_pouring_phase():
     base = synthetic()
     angle = np.where(base.time_s < 2.5, np.arccos(base.cup_axis[:, 2]), 0.0)
     axis = np.stack([np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=1)
-    traj = Trajectory(base.time_s, base.cup_pos, axis, base.cup_twist, base.target_pos)
+    traj = Trajectory(base.time_s, base.cup_pos, axis, base.cup_twist, base.target_pos, 0.108)
     end = phase_parameters(traj, 0.0, 3.0)
     deepest = phase_parameters(traj, 0.0, 3.0, pose_at="deepest-tilt")
     assert end["cup-top-above-bottom"] == pytest.approx(0.108)
@@ -133,7 +135,7 @@ def test_upright_pose_of_the_tilt_back_phase():
     angle = np.where(t < 2.5, 0.5, 0.0)
     axis = np.stack([np.sin(angle), np.zeros_like(angle), np.cos(angle)], axis=1)
     pos = base.cup_pos + np.where((t > 2.5)[:, None], [0.0, 0.0, -0.1], 0.0) * (t[:, None] - 2.5)
-    traj = Trajectory(t, pos, axis, base.cup_twist, base.target_pos)
+    traj = Trajectory(t, pos, axis, base.cup_twist, base.target_pos, 0.108)
     upright = phase_parameters(traj, 2.0, 3.0, pose_at="upright")
     at = int(np.flatnonzero(t >= 2.5)[0])
     assert upright["cup-top-above-bottom"] == pytest.approx(0.108)

@@ -22,9 +22,12 @@ from cbmc import (
 )
 from cbmc.cycle_kernels import compiled
 from cbmc.robots import FloatingObject, configuration_from_pose
+from cbmc.robots.containers import container
+
+CUP_H = container("paper002-cup").height_m  # paper 002's cup [m]
 
 
-def random_constraints(rng: np.random.Generator, cup_height: float = 0.108) -> list:
+def random_constraints(rng: np.random.Generator, cup_height: float = CUP_H) -> list:
     """Rows of every fusable kind: world components of e1, e2, e3 (eqs. 12-16), a point on
     the maker off its origin (its rotation matters), a point fixed in the world, a whole
     3-vector task, random gains and one-sided bounds."""
@@ -90,7 +93,7 @@ def test_fused_and_per_row_paths_give_the_same_command_in_the_pouring_workspace(
     """Phase 1 of the pour (e1, e3 with gain 3/s, the cup's velocity limits), 400 random
     states around the pouring pose and random maker positions: the same command to 1e-12."""
     rng = np.random.default_rng(20)
-    tasks = PouringTasks.build("cup", "maker")
+    tasks = PouringTasks.build("cup", "maker", CUP_H)
     rows = tasks.components("e1") + tasks.components("e3")
     lower = [-0.01, -0.01, 0.20, -0.005, -0.005, 0.105]
     upper = [0.01, 0.01, 0.22, 0.005, 0.005, 0.108]

@@ -7,9 +7,12 @@ import pytest
 from conftest import CUP_TOP_M, evaluate, numeric_jacobian, random_configuration, random_rotation
 
 from cbmc.kinematics import KinematicState, Pose
+from cbmc.robots.containers import container
 from cbmc.tasks import AxisComponent, PointFeature, PouringTasks, RelativePosition, TaskFunction
 
 MAKER = Pose(random_rotation(np.random.default_rng(7)), np.array([0.45, 0.1, 0.2]))
+
+CUP_H = container("paper002-cup").height_m  # paper 002's cup [m]
 
 
 class SquaredDistance(TaskFunction):
@@ -33,7 +36,7 @@ class SquaredDistance(TaskFunction):
 
 
 def all_tasks() -> dict[str, TaskFunction]:
-    pouring = PouringTasks.build("cup", "maker")
+    pouring = PouringTasks.build("cup", "maker", CUP_H)
     top = PointFeature("cup", CUP_TOP_M)
     maker_side = PointFeature("maker", (0.1, -0.05, 0.02))
     tasks: dict[str, TaskFunction] = {
@@ -118,7 +121,7 @@ def test_pouring_points_match_paper_definition(cup):
     """C_T p = C R [0, 0, 0.108]^T + C p (paper 002 Sec. IV-C) and e3 = C_T p - C_B p."""
     rng = np.random.default_rng(5)
     q = random_configuration(cup, rng)
-    pouring = PouringTasks.build("cup", "maker")
+    pouring = PouringTasks.build("cup", "maker", CUP_H)
     cup.update(q)
     rotation, position = cup.frame_pose("cup")
     top, _ = evaluate(cup, pouring.e2.a, q, {"maker": MAKER})
@@ -133,8 +136,8 @@ def test_bad_task_definitions_are_rejected():
     with pytest.raises(ValueError, match="offset"):
         PointFeature("cup", (0.0, 0.1))
     with pytest.raises(ValueError, match="axis"):
-        AxisComponent(PouringTasks.build().e1, (0.0, 0.0, 0.0))
+        AxisComponent(PouringTasks.build("cup", "maker", CUP_H).e1, (0.0, 0.0, 0.0))
     with pytest.raises(ValueError, match="unknown axis"):
-        AxisComponent(PouringTasks.build().e1, "w")
+        AxisComponent(PouringTasks.build("cup", "maker", CUP_H).e1, "w")
     with pytest.raises(ValueError, match="3-D"):
-        AxisComponent(AxisComponent(PouringTasks.build().e1, "x"), "x")
+        AxisComponent(AxisComponent(PouringTasks.build("cup", "maker", CUP_H).e1, "x"), "x")

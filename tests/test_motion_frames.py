@@ -572,6 +572,65 @@ def test_compile_needs_a_bound_frame_and_the_controlled_frame():
     assert [p.name for p in phases] == [p.name for p in bound_pour().phases]
 
 
+GLASS_FRAME = Path(str(motionframes.directory() / "pour-glass.yaml"))
+
+
+def _cup_height_seen(phases) -> float:
+    """e3's z row (top centre above bottom centre) of phase 1 for an upright cup [m]."""
+    controller = phases[0].controller
+    q = configuration_from_pose(np.eye(3), np.zeros(3))
+    controller.compute(Observation(q, {"glass": Pose(np.eye(3), np.array([0.3, 0.0, 0.0]))}))
+    return float(controller.task_values[controller.rows("cup-top-above-bottom")][0])
+
+
+def test_the_frame_takes_the_held_container_or_refuses_a_different_one():
+    cup = FloatingObject({"cup": (0, 0, 0)})
+    # pour.yaml is paper 002's cup: another container in the scene is refused, naming both
+    with pytest.raises(
+        ConfigurationError, match="is container 'paper002-cup', but the scene holds 'mug'"
+    ):
+        compile_motion_frame(bound_pour(), cup, held=held_container("mug"))
+    # and it needs to know the height its top centre stands at
+    with pytest.raises(ConfigurationError, match="takes its height from the container"):
+        compile_motion_frame(bound_pour(), cup)
+    # pour-glass.yaml takes whichever the scene holds: its top centre is that one's height
+    glass = load_motion_frame(GLASS_FRAME).bind({}, use_defaults=True)
+    for name in ("mug", "tall-cup", "wine-bottle"):
+        held = held_container(name)
+        phases = compile_motion_frame(glass, cup, held=held)
+        assert _cup_height_seen(phases) == pytest.approx(held.height, abs=1e-12)
+    # a literal cylinder must agree with the scene's container
+    text = POUR.read_text().replace(
+        "geometry: {container: paper002-cup}", "geometry: {cylinder: {radius: 0.05, height: 0.108}}"
+    )
+    literal = parse_motion_frame(text, "cyl.yaml").bind({}, use_defaults=True)
+    assert compile_motion_frame(literal, cup, held=PAPER_CUP)  # the paper's cup: agrees
+    assert compile_motion_frame(literal, cup)  # no scene: its own height
+    with pytest.raises(
+        ConfigurationError, match="cyl.yaml: object 'cup' is a cylinder of radius 0.05 m"
+    ):
+        compile_motion_frame(literal, cup, held=held_container("beaker"))
+
+
+def test_cbmc_run_refuses_a_frame_for_another_container_before_any_work(capsys):
+    code = main(["run", str(POUR), "--container", "beaker"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1
+    assert "but the scene holds 'beaker'; run it with --container paper002-cup" in err
+    assert main(["run", str(POUR), "--container", "jug"]) == 2
+    assert "unknown container 'jug'" in capsys.readouterr().err
+
+
+def test_container_geometry_and_height_offsets_round_trip_and_bad_ones_are_located():
+    frame = load_motion_frame(GLASS_FRAME)
+    again = parse_motion_frame(dump_motion_frame(frame), "again.yaml")
+    assert again.object("cup").geometry == frame.object("cup").geometry
+    assert again.object("cup").frame("top-center").offset == (0.0, 0.0, "height")
+    bad = GLASS_FRAME.read_text().replace("offset: [0.0, 0.0, height]", "offset: [0.0, 0.0, hight]")
+    with pytest.raises(MotionFrameError, match=r"bad.yaml:\d+.*offset\[2\]"):
+        parse_motion_frame(bad, "bad.yaml")
+
+
 def test_compiled_rows_are_paper_002_task_functions():
     """Phase 1 rows are [e1; e3] and phase 2 rows [e2; e3] of eqs. 12-16, with the bounds and
     velocity limits of the file."""

@@ -339,6 +339,17 @@ def test_pouring_into_the_glass_the_scale_weighs_what_was_poured():
     assert line["failed_cycles"] == 0
 
 
+def test_pouring_into_the_glass_from_another_container_on_the_command_line(capsys):
+    """pour-glass.yaml takes the scene's container: a mug 40 % full, its JSON line."""
+    frame = str(motionframes.directory() / "pour-glass.yaml")
+    argv = ["run", frame, "--scene", "glass", "--container", "mug", "--fill", "0.4", "--json"]
+    assert main(argv) == 0
+    line = json.loads(capsys.readouterr().out)
+    assert line["ok"] and line["failed_cycles"] == 0
+    assert line["poured_ml"] > 20.0
+    assert line["scale_ml"] == pytest.approx(line["poured_ml"], abs=2.0)
+
+
 def test_the_glass_frame_is_refused_in_the_pancake_scene(capsys):
     code = main(["run", str(motionframes.directory() / "pour-glass.yaml"), "--scene", "pancake"])
     assert code == 2

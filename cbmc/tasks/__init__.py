@@ -2,12 +2,11 @@
 
 from cbmc.tasks.axis_component import AxisComponent
 from cbmc.tasks.point import PointFeature
-from cbmc.tasks.pouring import PAPER_CUP_HEIGHT_M, PouringTasks
+from cbmc.tasks.pouring import PouringTasks
 from cbmc.tasks.relative_position import RelativePosition
 from cbmc.tasks.task import TaskFunction
 
 __all__ = [
-    "PAPER_CUP_HEIGHT_M",
     "AxisComponent",
     "PointFeature",
     "PouringTasks",

@@ -1,7 +1,8 @@
 """The pouring task functions of paper 002 Sec. IV-C, eqs. 12-16.
 
 Three point features: the cup's bottom centre C_B (origin of the cup frame), the cup's top
-centre C_T = C R [0, 0, h]^T + C p (h = 0.108 m in the paper) and the maker's top centre M_T
+centre C_T = C R [0, 0, h]^T + C p (h the cup's height: paper 002's is the container
+``paper002-cup`` of ``cbmc containers``) and the maker's top centre M_T
 (origin of the maker frame). From them
 
     e1 = C_B p - M_T p      (eq. 12)
@@ -19,9 +20,6 @@ from cbmc.tasks.axis_component import AxisComponent
 from cbmc.tasks.point import PointFeature
 from cbmc.tasks.relative_position import RelativePosition
 
-PAPER_CUP_HEIGHT_M = 0.108
-"""Height of the pouring container in paper 002 [m] (radius 0.05 m)."""
-
 
 @dataclass(frozen=True)
 class PouringTasks:
@@ -32,9 +30,9 @@ class PouringTasks:
     e3: RelativePosition
 
     @staticmethod
-    def build(
-        cup_frame: str = "cup", target_frame: str = "maker", cup_height: float = PAPER_CUP_HEIGHT_M
-    ) -> PouringTasks:
+    def build(cup_frame: str, target_frame: str, cup_height: float) -> PouringTasks:
+        """e1, e2, e3 for a cup of height ``cup_height`` [m] (its top centre that far up
+        its axis)."""
         bottom = PointFeature(cup_frame)
         top = PointFeature(cup_frame, (0.0, 0.0, cup_height))
         target = PointFeature(target_frame)
