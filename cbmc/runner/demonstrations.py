@@ -123,6 +123,23 @@ def protocol(participants: int, seed: int = 0) -> list[TrialSpec]:
 
 def glass_protocol(seed: int = 0) -> list[Trial]:
     """The glass protocol (module docstring): 9 x 28 single pours and 9 x 4 drinks."""
+
+    def glass_trial(
+        name: str, who: int, fill: float, offset: int, cup: str, goals: tuple[float, ...]
+    ) -> Trial:
+        style = "paper004" if len(goals) > 1 else "paper000"
+        return Trial(
+            name,
+            who % len(PARTICIPANTS),
+            fill,
+            seed * 100_000 + offset,
+            kind="glass",
+            container=cup,
+            goals_ml=goals,
+            attrs=(("style", style),),
+            repeat=False,
+        )
+
     trials = []
     training = [c for c in CONTAINERS.values() if c.group == "training"]
     for i, cup in enumerate(training):
@@ -131,35 +148,15 @@ def glass_protocol(seed: int = 0) -> list[Trial]:
             v_initial = fill * cup.capacity_m3 * 1e6
             for share in GLASS_SHARES:
                 desired = max(MIN_DESIRED_ML, round(share * v_initial, 1))
+                name = f"{cup.name}_f{fill:.2f}_v{desired:.0f}"
                 trials.append(
-                    Trial(
-                        f"{cup.name}_f{fill:.2f}_v{desired:.0f}",
-                        (i + k) % len(PARTICIPANTS),
-                        fill,
-                        seed * 100_000 + 50_000 + i * 1000 + k,
-                        kind="glass",
-                        container=cup.name,
-                        goals_ml=(desired,),
-                        attrs=(("style", "paper000"),),
-                        repeat=False,
-                    )
+                    glass_trial(name, i + k, fill, 50_000 + i * 1000 + k, cup.name, (desired,))
                 )
                 k += 1
     for j, (name, fills) in enumerate(DRINK_SEQUENCES):
         for k, fill in enumerate(fills):
-            trials.append(
-                Trial(
-                    f"{name}_f{fill:.2f}_drinks",
-                    (j + k) % len(PARTICIPANTS),
-                    fill,
-                    seed * 100_000 + 90_000 + j * 1000 + k,
-                    kind="glass",
-                    container=name,
-                    goals_ml=DRINKS_ML,
-                    attrs=(("style", "paper004"),),
-                    repeat=False,
-                )
-            )
+            label = f"{name}_f{fill:.2f}_drinks"
+            trials.append(glass_trial(label, j + k, fill, 90_000 + j * 1000 + k, name, DRINKS_ML))
     return trials
 
 

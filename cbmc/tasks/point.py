@@ -8,8 +8,8 @@ and, with (v_F, omega_F) = J_F c_dot the world-aligned twist of F's origin,
 
     p_dot = v_F + omega_F x (R_F o)   =>   J = J_v - [R_F o]_x J_omega.
 
-Example: the cup's top centre is ``PointFeature("cup", (0, 0, 0.108))`` for a cup frame
-at the bottom centre, i.e. C_T p = C R [0, 0, 0.108]^T + C p.
+Example: the cup's top centre is ``PointFeature("cup", (0, 0, h))`` for a cup frame
+at the bottom centre and a cup of height h, i.e. C_T p = C R [0, 0, h]^T + C p.
 """
 
 from __future__ import annotations
