@@ -34,6 +34,8 @@ LIP_POINTS = 72
 """Points along the lip at which the local head and flow are evaluated."""
 RELEASE_TRIES = 4
 """Lip points tried per particle before the outflow waits for room (a pile at the lip)."""
+PENDING_MAX = 2
+"""The outflow not yet emitted never exceeds this many particles' volume."""
 
 
 @dataclass(frozen=True)
@@ -147,6 +149,9 @@ class Reservoir:
         else:
             return []
         out = min(flow * dt, max(excess, 0.0))
+        # where no particle finds room at the lip the outflow waits: it never runs more than
+        # PENDING_MAX particles ahead of what has left (else the mass would leave unseen)
+        out = min(out, max(0.0, PENDING_MAX * self.particle_m3 - self.pending_m3))
         self.flow_m3_s = out / dt
         self.pending_m3 += out
         emissions: list[Emission] = []
