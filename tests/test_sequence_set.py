@@ -48,8 +48,9 @@ def test_pours_are_cut_at_60_hz_with_their_setting_and_the_scale_reads_the_poure
             a["fill"] * cup.capacity_m3 * 1e6, abs=particle_ml
         )
         assert a["v_desired_ml"] > 0 and a["style"] == "paper000"
-        # it starts upright with nothing poured, tilts, and is upright again at its end
-        assert pour.channel("tilt_rad")[0] < 0.05 and pour.channel("tilt_rad")[-1] < 0.05
+        # it starts upright (within the few degrees the tracking gives while carrying) with
+        # nothing poured, tilts, and is upright again at its end
+        assert pour.channel("tilt_rad")[0] < 0.1 and pour.channel("tilt_rad")[-1] < 0.05
         assert pour.channel("tilt_rad").max() > 0.5
         assert pour.channel("scale_ml")[0] == 0.0 and pour.channel("poured_ml")[0] == 0.0
         # at rest at the end, the scale reads what the particles say was poured, within 2 ml
