@@ -282,10 +282,15 @@ class StreamedGMR:
             a = np.linalg.solve(s_ii, s_oi.T).T  # Sigma_OI Sigma_II^-1
             gain.append(a)
             offset.append(means[i, o_idx] - a @ means[i, i_idx])
-        self._inverse_chol = np.array(inverse_chol)  # (K, I, I)
+        # stacked so that one step is two matrix-vector products: whitened inputs of every
+        # state (K*I, I) @ x - L_i^-1 mu_i, and every state's regression (K*O, I) @ x + b_i
+        inv = np.array(inverse_chol)  # (K, I, I)
+        self._whiten = inv.reshape(k * len(i_idx), len(i_idx))
+        self._whiten_shift = np.einsum("kij,kj->ki", inv, self.mu_in).reshape(-1)
         self._log_const = np.array(log_const)
-        self._gain = np.array(gain)  # (K, O, I)
-        self._offset = np.array(offset)  # (K, O)
+        self.n_out = len(o_idx)
+        self._gain = np.array(gain).reshape(k * len(o_idx), len(i_idx))
+        self._offset = np.array(offset).reshape(-1)
         self._trans_t = trans.T.copy()
         self._start = start.copy()
         self.reset()
@@ -296,18 +301,18 @@ class StreamedGMR:
 
     def weights(self, x_in: np.ndarray) -> np.ndarray:
         """Advance the forward variable by one step with input ``x_in``; its weights h (K,)."""
-        z = np.einsum("kij,kj->ki", self._inverse_chol, x_in[None, :] - self.mu_in)
-        log_b = self._log_const - 0.5 * np.einsum("ki,ki->k", z, z)
+        z = (self._whiten @ x_in - self._whiten_shift).reshape(self.k, self.d_in)
+        log_b = self._log_const - 0.5 * (z * z).sum(axis=1)
         prior = self._start if self.h is None else self._trans_t @ self.h
-        log_h = np.log(np.maximum(prior, 1e-300)) + log_b
-        log_h -= log_h.max()
-        h = np.exp(log_h)
-        self.h = h / h.sum()
+        h = prior * np.exp(log_b - log_b.max())  # linear space: the prior is a mixture
+        total = h.sum()
+        # an input no state explains (all densities underflow): keep the phase, not NaN
+        self.h = h / total if total > 0.0 else prior / prior.sum()
         return self.h
 
     def predict(self, x_in: np.ndarray, h: np.ndarray) -> np.ndarray:
         """sum_i h_i (offset_i + A_i x_in): the regression for weights h."""
-        return h @ (self._offset + self._gain @ x_in)
+        return h @ (self._offset + self._gain @ x_in).reshape(self.k, self.n_out)
 
     def step(self, x_in: np.ndarray) -> np.ndarray:
         """One online update: the outputs for the input ``x_in`` at this step."""
