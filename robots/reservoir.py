@@ -14,7 +14,8 @@ so water follows the weir and a batter the film law. A container turned over fas
 it could flow out (its level below the whole lip: nothing of the liquid lies inside it below
 the lip) empties through its opening as an orifice: Q = C_d pi r_lip^2 sqrt(2 g d), d the
 depth of the liquid hanging past the lip. The volume in the container is whole
-particles (``in_cup``) less the outflow not yet emitted (``pending_m3``, under one particle):
+particles (``in_cup``) less the outflow not yet emitted (``pending_m3``, under one particle,
+at most ``PENDING_MAX`` while no particle finds room at the lip):
 the counts of the ground truth stay integers and are conserved exactly, while the mass the
 wrist feels (``mass_kg``, ``com_local``) decreases smoothly. The surface is level to gravity:
 no sloshing under the arm's accelerations (docs/plant.md).
@@ -124,8 +125,6 @@ class Reservoir:
         self.flow_m3_s = 0.0
         if self.in_cup == 0:
             return []
-        # never below the lip within one step (explicit Euler of dV/dt = -q stays stable)
-        excess = self.volume_m3 - self.surface.volume_below_lip_m3(theta)
         if self.state.head_m > 0.0:
             # local head along the lip: canonical lip point (r cos phi, r sin phi, z_lip)
             heights = self._lip_z * up[2] + self._lip_r * self._cos_phi * sin_t
@@ -136,7 +135,7 @@ class Reservoir:
             flow = float(q_el.sum()) * self._ds
             speeds = q_el / np.maximum((2.0 / 3.0) * head, 1e-9)  # mean speed over the crest
             outwards = None
-        elif excess > 0.0:
+        elif self.volume_m3 > self.surface.volume_below_lip_m3(theta):
             # the level below the whole lip (turned over faster than it could flow out):
             # the container holds nothing below its lip, the rest hangs in its mouth and
             # falls out through the opening (an orifice of the lip's area)
@@ -148,6 +147,8 @@ class Reservoir:
             outwards = rotation[:, 2]  # along the axis, out of the mouth
         else:
             return []
+        # never below the lip within one step (explicit Euler of dV/dt = -q stays stable)
+        excess = self.volume_m3 - self.surface.volume_below_lip_m3(theta)
         out = min(flow * dt, max(excess, 0.0))
         # where no particle finds room at the lip the outflow waits: it never runs more than
         # PENDING_MAX particles ahead of what has left (else the mass would leave unseen)

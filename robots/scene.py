@@ -233,6 +233,12 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
     q0 = place_upright(arm, CUP_FRAME, start, SIDE_GRASP_GUESS)
     arm.update(q0)
     cup_rotation, cup_origin = arm.frame_pose(CUP_FRAME)
+    tool_rotation, tool_origin = arm.frame_pose("tool")
+    if not np.allclose(tool_rotation.T @ (cup_origin - tool_origin), cup_in_tool(cup), atol=1e-9):
+        raise ValueError(
+            f"the arm's {CUP_FRAME!r} frame is not where the scene holds {cup.name!r}: "
+            "attach it with attach_cup(arm, config.cup)"
+        )
 
     spec = arm_spec("panda")
     spec.option.timestep = 0.001

@@ -144,3 +144,8 @@ def test_the_scene_builds_the_walls_on_the_profile_and_the_hand_outside_them(nam
     assert local[2] == pytest.approx(height, abs=1e-9)
     assert math.hypot(local[0], local[1]) == pytest.approx(distance, abs=1e-9)
     assert distance >= float(cup.radius_at(height - cup.floor_m)) + cup.wall_m - 1e-12
+    if name != "paper002-cup":  # an arm that holds another container's frame is refused
+        with pytest.raises(ValueError, match=f"not where the scene holds '{name}'"):
+            build_scene(
+                SceneConfig(kind="glass", container=name), arm=attach_cup(load_arm("panda"))
+            )
