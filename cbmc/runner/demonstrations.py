@@ -163,7 +163,7 @@ def glass_protocol(seed: int = 0) -> list[Trial]:
 def axis_lever_m() -> float:
     """The length of the axis rows of the tracking controller [m]: paper 002's cup height
     for every container, so that an angle costs the same whatever the cup (with the cup's
-    own height a small cup's axis gives way to its position, 8 degrees while lifting)."""
+    own height a small cup's axis gave way to its position while it was lifted)."""
     return container(DEFAULT_CONTAINER).height_m
 
 
