@@ -11,9 +11,10 @@ under ``pours/``, named after its episode (and drink), with
 - ``truth`` (T, len(TRUTH_CHANNELS)) float32: the particle bookkeeping on the same grid,
   for evaluation only;
 - attributes: the setting (``container``, ``h_m``, ``kappa_1_m`` = 2 / d, ``v_initial_ml``,
-  ``v_desired_ml``), who poured it (``participant``, ``style``: ``paper000`` single pours or
-  ``paper004`` drinks in a row, ``drink``, ``drinks``), the episode it comes from, and the
-  outcome (``poured_ml``, ``spilled_ml``, ``scale_ml``).
+  ``v_desired_ml``; ``glass_before_ml``: what earlier drinks left in the glass), who poured
+  it (``participant``, ``style``: ``paper000`` single pours or ``paper004`` drinks in a row,
+  ``drink``, ``drinks``), the episode it comes from, and the outcome (``poured_ml``,
+  ``spilled_ml``, ``scale_ml``).
 
 ``write_sequence_set`` and ``read_sequence_set`` are the one owner of this layout;
 ``cbmc.runner.sequence_export`` makes the file from recorded demonstrations. Plain numpy and

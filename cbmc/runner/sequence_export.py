@@ -70,6 +70,7 @@ def episode_pours(seq: SequenceData) -> list[Pour]:
             "kappa_1_m": 2.0 / cup.diameter_m,
             "v_initial_ml": float(truth.in_cup_ml[i0]),
             "v_desired_ml": goals[k],
+            "glass_before_ml": float(truth.poured_ml[i0]),  # earlier drinks in the glass
             "drink": k + 1,
             "drinks": len(goals),
             "participant": str(context.get("participant", "")),

@@ -21,6 +21,8 @@ def _stats(pours: list) -> dict[str, float]:
     spilled = np.array([p.attrs["spilled_ml"] for p in pours])
     scale = np.array([p.attrs["scale_ml"] - p.attrs["poured_ml"] for p in pours])
     duration = np.array([p.channel("time_s")[-1] for p in pours])
+    # what the glass held at the pour's end, this pour and the drinks before it (truth)
+    glass = np.array([p.attrs["poured_ml"] + p.attrs["glass_before_ml"] for p in pours])
     return {
         "pours": len(pours),
         "mean_abs_error_ml": round(float(np.mean(np.abs(error))), 2),
@@ -29,8 +31,20 @@ def _stats(pours: list) -> dict[str, float]:
         "spilling_pours": int(np.sum(spilled > 0)),
         "mean_spilled_ml": round(float(np.mean(spilled)), 2),
         "max_abs_scale_minus_poured_ml": round(float(np.max(np.abs(scale))), 2),
+        "scale_within_2ml_of_poured": int(np.sum(np.abs(scale) <= 2.0)),
+        # the glass overflows: a pile of spheres holds less than the glass's 583 ml
+        "largest_glass_content_where_scale_agrees_ml": _largest(glass[np.abs(scale) <= 2.0]),
+        "smallest_glass_content_where_scale_disagrees_ml": _smallest(glass[np.abs(scale) > 2.0]),
         "mean_duration_s": round(float(np.mean(duration)), 2),
     }
+
+
+def _largest(values: np.ndarray) -> float | None:
+    return round(float(values.max()), 1) if values.size else None
+
+
+def _smallest(values: np.ndarray) -> float | None:
+    return round(float(values.min()), 1) if values.size else None
 
 
 def main(path: str) -> dict:
