@@ -1,13 +1,20 @@
 """The shipped data of cbmc, installed as package data (``cbmc.data``).
 
-This folder holds files only; ``demos_table()`` tells code where the default
-demonstration feature table is installed, wherever cbmc was installed from.
+This folder holds files only; ``demos_table()`` and ``sequence_set()`` tell code where the
+default demonstration feature table and the sequence data set are installed, wherever cbmc
+was installed from.
 """
 
 from __future__ import annotations
 
 from importlib.resources import files
 from pathlib import Path
+
+
+def sequence_set() -> Path:
+    """The sequence data set, ``sequences.h5``: 60 Hz pours into the glass (this folder's
+    README; read it with ``cbmc.learners.sequence_set.read_sequence_set``)."""
+    return Path(str(files(__name__) / "sequences.h5"))
 
 
 def demos_table() -> Path:

@@ -74,6 +74,7 @@ def test_shipped_files_are_package_data():
     assert (importlib.resources.files("cbmc.motionframes") / "README.md").is_file()
     assert (importlib.resources.files("cbmc.motionframes") / "schema.json").is_file()
     assert (importlib.resources.files("cbmc.data") / "demos.csv").is_file()
+    assert (importlib.resources.files("cbmc.data") / "sequences.h5").is_file()
 
 
 @pytest.mark.parametrize("leaf", ["robots", "learners", "motionframes", "data"])
@@ -165,6 +166,7 @@ def test_wheel_claims_only_the_cbmc_import_name_and_ships_its_data(wheel):
     assert {t for t in tops if not t.endswith(".dist-info")} == {"cbmc"}
     for shipped in (
         "cbmc/data/demos.csv",
+        "cbmc/data/sequences.h5",
         "cbmc/motionframes/pour.yaml",
         "cbmc/motionframes/schema.json",
         "cbmc/robots/plant.py",
