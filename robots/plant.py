@@ -178,6 +178,7 @@ class PouringPlant:
             np.random.default_rng([cfg.seed, 1]),
         )
         self._parked = list(range(self.n_particles - 1, -1, -1))  # a stack: pop() emits
+        self._in_scene = np.ones(self.n_particles, dtype=bool)  # False: served (fresh_glass)
         self._collides(np.arange(self.n_particles), False)
         self._set_liquid_mass()
         mujoco.mj_forward(self.model, d)
@@ -378,7 +379,7 @@ class PouringPlant:
         """The liquid's step: what flows over the lip leaves as particles, the particles in
         flight are classified, those that fell back rejoin the cup's liquid."""
         self.reservoir.step(pose[0], pose[1], self._step_twist(), self.dt, self._release_if_room)
-        d, classifier = self.data, self.classifier
+        classifier = self.classifier
         active = np.flatnonzero(classifier.state == ParticleState.IN_FLIGHT)
         if self._target_moves:
             self._follow_target()
@@ -386,16 +387,36 @@ class PouringPlant:
             positions = self.particle_positions()[active]
             velocities = self.particle_velocities()[active]
             back = classifier.update(active, positions, velocities, *pose)
-            for i in back:  # parked again, awake, held against gravity out of the scene
-                qpos = self._particle_qpos.start + 3 * i
-                qvel = self._particle_dof.start + 3 * i
-                d.qpos[qpos : qpos + 3] = 0.0
-                d.qvel[qvel : qvel + 3] = 0.0
-                d.qfrc_applied[qvel + 2] = self._particle_z_force
-                self._parked.append(int(i))
-            self._collides(back, False)
+            self._out_of_scene(back)
+            self._parked.extend(int(i) for i in back)
             self.reservoir.absorb(len(back))
         self._set_liquid_mass()
+
+    def _out_of_scene(self, particles: np.ndarray) -> None:
+        """Back to their places in the pool under the table, awake, held against gravity,
+        touching nothing."""
+        d = self.data
+        for i in particles:
+            qpos = self._particle_qpos.start + 3 * i
+            qvel = self._particle_dof.start + 3 * i
+            d.qpos[qpos : qpos + 3] = 0.0
+            d.qvel[qvel : qvel + 3] = 0.0
+            d.qfrc_applied[qvel + 2] = self._particle_z_force
+        self._collides(particles, False)
+
+    def fresh_glass(self) -> float:
+        """Serve the next drink in a fresh glass (paper 004 serves each drink in its own):
+        what rests in the glass leaves the scene and stays counted poured, and the scale
+        weighs the empty glass again (its reading follows within ~0.3 s). Returns the
+        volume taken away [ml]. Only in a scene with a scale."""
+        if self.scale_sensor is None:
+            raise ValueError(f"scene {self.scene.config.kind!r} has no glass on a scale")
+        poured = np.flatnonzero(self.classifier.state == ParticleState.POURED)
+        taken = poured[self._in_scene[poured]]
+        self._out_of_scene(taken)
+        self._in_scene[taken] = False
+        mujoco.mj_forward(self.model, self.data)
+        return self.ml(len(taken))
 
     def _follow_target(self) -> None:
         """The poured region and the motion of the body that carries a moving target, this

@@ -10,9 +10,13 @@ import pytest
 
 from cbmc.cli import main
 from cbmc.learners.sequence_set import CHANNELS, TRUTH_CHANNELS, read_sequence_set
+from cbmc.learners.sequences import load_sequence
 from cbmc.robots.containers import container
+from cbmc.robots.plant import PouringPlant
 from cbmc.robots.recording import EpisodeStore
-from cbmc.runner.demonstrations import glass_protocol, run_trial
+from cbmc.robots.scene import SceneConfig, build_scene
+from cbmc.runner.demonstrations import Trial, glass_protocol, run_trial
+from cbmc.runner.sequence_export import episode_pours
 
 
 @pytest.fixture(scope="module")
@@ -81,3 +85,29 @@ def test_a_file_that_is_not_a_sequence_set_is_one_line_exit_2(demo_store, tmp_pa
     assert main(["demos", "info", str(other)]) == 2
     assert "format None" in capsys.readouterr().err
     assert main(["demos", "sequences", str(demo_store), "--out", "x.h5", "--rate", "0"]) == 2
+
+
+def test_drinks_in_a_row_each_in_a_fresh_glass(tmp_path):
+    """Paper 004 serves each drink in its own glass: with ``fresh_glass`` the scale weighs
+    only the drink being poured, while the counts keep every drink as poured."""
+    trial = Trial(
+        "two-drinks", 0, 0.85, 77, kind="glass", container="espresso-cup",
+        goals_ml=(30.0, 30.0), repeat=False, fresh_glass=True,
+    )  # fmt: skip
+    result = run_trial(trial)
+    attrs = result["attrs"]
+    assert result["outcome"]["finished"] and len(attrs["drink_starts_s"]) == 2
+    assert len(attrs["fresh_glass_s"]) == 1  # served in the pause between the drinks
+    assert attrs["drink_starts_s"][0] < attrs["fresh_glass_s"][0] < attrs["drink_starts_s"][1]
+    store = EpisodeStore(tmp_path / "drinks.h5")
+    store.write_episode(result["name"], result["data"], attrs)
+    first, second = episode_pours(load_sequence(store, result["name"], rate_hz=60.0))
+    assert first.attrs["poured_ml"] > 10.0 and second.attrs["poured_ml"] > 10.0
+    # the new glass held at most a late drop of the first drink when the second began
+    assert second.attrs["glass_before_ml"] < 2.0
+    for pour in (first, second):  # at rest, the scale reads this drink only
+        assert pour.attrs["scale_ml"] == pytest.approx(pour.attrs["poured_ml"], abs=2.0)
+    total = first.attrs["poured_ml"] + second.attrs["poured_ml"]
+    assert result["outcome"]["poured_ml"] == pytest.approx(total, abs=1.0)
+    with pytest.raises(ValueError, match="has no glass on a scale"):
+        PouringPlant(build_scene(SceneConfig(fill=0.1))).fresh_glass()

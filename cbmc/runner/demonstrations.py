@@ -35,7 +35,7 @@ from cbmc.controller import ControllerStatus, Observation, PhaseController
 from cbmc.kinematics import Pose
 from cbmc.robots.arm import load_arm
 from cbmc.robots.containers import CONTAINERS, DEFAULT_CONTAINER, container
-from cbmc.robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception
+from cbmc.robots.demonstrator import PARTICIPANTS, NaiveDemonstrator, Perception, Step
 from cbmc.robots.level_surface import LevelSurface
 from cbmc.robots.plant import PouringPlant
 from cbmc.robots.pouring_task import TARGET_ML
@@ -71,6 +71,12 @@ AIM_LIP = frozenset({"glass"})
 is held by habit, the lip of a tall or wide cup misses it)."""
 
 
+SWAP_AFTER_S = 0.2
+"""A fresh glass is served this long into the pause between drinks [s]: the last of the
+stream has landed in the old one, and the scale has the rest of the pause (0.8 s, of which
+the next pour's 0.5 s lead) to read the new one."""
+
+
 @dataclass(frozen=True)
 class Trial:
     """One demonstration to run: who pours how much from which container in which scene."""
@@ -84,6 +90,7 @@ class Trial:
     goals_ml: tuple[float, ...] = (TARGET_ML,)
     attrs: tuple[tuple[str, Any], ...] = ()  # recorded with the episode
     repeat: bool = True  # one repeat when the demonstrator believes it failed
+    fresh_glass: bool = False  # each drink in a fresh glass, served in the pause before it
 
 
 @dataclass(frozen=True)
@@ -190,8 +197,12 @@ class TrackingCommander:
         perceive: Callable[[], Any],
         person: Any,
         config: SceneConfig,
+        on_pause: Callable[[], Any] | None = None,
     ) -> None:
+        """``on_pause()`` is called ``SWAP_AFTER_S`` into each pause between drinks."""
         self.controller, self.perceive, self.person = controller, perceive, person
+        self.on_pause = on_pause
+        self._pause_since: float | None = None  # when the current pause began [s]
         self.height = axis_lever_m()
         self.done = False
         self.bounds = None  # no motion-frame phase for monitors or learners
@@ -202,7 +213,16 @@ class TrackingCommander:
         if self.person.done:
             self.done = True
             return np.zeros(self.controller.model.nv), ControllerStatus.OK
-        position, axis = self.person.target(self.perceive())
+        perception = self.perceive()
+        position, axis = self.person.target(perception)
+        if self.on_pause is not None:
+            if getattr(self.person, "step", None) is not Step.PAUSE:  # a keyboard has none
+                self._pause_since = None
+            elif self._pause_since is None:
+                self._pause_since = perception.time_s
+            elif perception.time_s - self._pause_since >= SWAP_AFTER_S:
+                self.on_pause()
+                self._pause_since = math.inf  # once per pause
         goal = np.concatenate([position, self.height * axis])
         self.controller.set_row_bounds(goal - TRACKING_HALF_WIDTH, goal + TRACKING_HALF_WIDTH)
         return self.controller.compute(observation)
@@ -259,7 +279,19 @@ def run_trial(
     )
     frames = {plant.scene.target_name: Pose(*plant.target_pose())}
     recorder = EpisodeRecorder(particle_rate_hz=20.0)
-    commander = TrackingCommander(controller, lambda: _perception(plant), person, config)
+    swaps: list[float] = []  # when a fresh glass was served [s]
+
+    def serve() -> None:
+        plant.fresh_glass()
+        swaps.append(plant.time_s)
+
+    commander = TrackingCommander(
+        controller,
+        lambda: _perception(plant),
+        person,
+        config,
+        on_pause=serve if trial.fresh_glass else None,
+    )
     limit = max_time_s if max_time_s is not None else 40.0 * len(trial.goals_ml)
     run_loop(plant, commander, frames, limit, settle_s=0.5, recorder=recorder)
     counts = plant.counts()
@@ -274,6 +306,7 @@ def run_trial(
         attempt=attempt,
         goals_ml=list(trial.goals_ml),
         drink_starts_s=list(person.drink_starts_s),
+        fresh_glass_s=swaps,
         **dict(trial.attrs),
     )
     return {

@@ -4,8 +4,9 @@ Each episode of the store (``cbmc demos generate --protocol glass``) is resample
 set's rate (``cbmc.learners.sequences.load_sequence``, sample-and-hold: what a controller at
 that rate would have read) and cut into its pours: one per drink, from ``LEAD_S`` before the
 demonstrator began to tilt until ``SETTLE_S`` after the cup was back upright (the stream in
-the air has landed and the scale settled), or until the next drink. The scale and the
-counted volumes are taken relative to the pour's first sample (a glass tared for each
+the air has landed and the scale settled), or until the next drink, or until a fresh glass
+is served (``fresh_glass_s``: a pour then starts no earlier than its glass). The scale and
+the counted volumes are taken relative to the pour's first sample (a glass tared for each
 drink); v_initial is what the container held then. Format: ``cbmc.learners.sequence_set``.
 """
 
@@ -38,6 +39,7 @@ def episode_pours(seq: SequenceData) -> list[Pour]:
     starts = [float(s) for s in np.atleast_1d(context.get("drink_starts_s", []))]
     goals = [float(g) for g in np.atleast_1d(context["goals_ml"])]
     cup = container(str(context["container"]))
+    swaps = [float(s) for s in np.atleast_1d(context.get("fresh_glass_s", []))]
     s, truth = seq.sensors, seq.truth
     t, tilt = s.time_s, s.tilt_rad
     if s.volume_in_glass_ml is None:
@@ -45,7 +47,12 @@ def episode_pours(seq: SequenceData) -> list[Pour]:
     pours = []
     for k, start in enumerate(starts):
         following = starts[k + 1] - LEAD_S if k + 1 < len(starts) else float(t[-1])
-        i0 = int(np.searchsorted(t, start - LEAD_S))
+        # a fresh glass served between drinks: the pour before it ends at the swap, the one
+        # after starts no earlier (each glass weighed on its own)
+        following = min([following] + [s for s in swaps if s > start])
+        served = [s for s in swaps if s <= start]
+        i0 = int(np.searchsorted(t, max([start - LEAD_S] + served)))
+        i_served = int(np.searchsorted(t, served[-1])) if served else 0
         stop = int(np.searchsorted(t, following, side="right"))
         begin = int(np.searchsorted(t, start))
         peak = begin + int(np.argmax(tilt[begin:stop]))
@@ -70,7 +77,10 @@ def episode_pours(seq: SequenceData) -> list[Pour]:
             "kappa_1_m": 2.0 / cup.diameter_m,
             "v_initial_ml": float(truth.in_cup_ml[i0]),
             "v_desired_ml": goals[k],
-            "glass_before_ml": float(truth.poured_ml[i0]),  # earlier drinks in the glass
+            # what earlier drinks left in this glass (since it was served)
+            "glass_before_ml": float(truth.poured_ml[i0] - truth.poured_ml[i_served])
+            if served
+            else float(truth.poured_ml[i0]),
             "drink": k + 1,
             "drinks": len(goals),
             "participant": str(context.get("participant", "")),
