@@ -395,14 +395,14 @@ class PouringPlant:
     def _out_of_scene(self, particles: np.ndarray) -> None:
         """Back to their places in the pool under the table, awake, held against gravity,
         touching nothing."""
-        d = self.data
-        for i in particles:
-            qpos = self._particle_qpos.start + 3 * i
-            qvel = self._particle_dof.start + 3 * i
-            d.qpos[qpos : qpos + 3] = 0.0
-            d.qvel[qvel : qvel + 3] = 0.0
-            d.qfrc_applied[qvel + 2] = self._particle_z_force
-        self._collides(particles, False)
+        if len(particles) == 0:
+            return
+        d, i = self.data, np.asarray(particles, dtype=int)
+        lanes = 3 * i[:, None] + np.arange(3)  # each particle's x, y, z slide joints
+        d.qpos[self._particle_qpos.start + lanes] = 0.0
+        d.qvel[self._particle_dof.start + lanes] = 0.0
+        d.qfrc_applied[self._particle_dof.start + 3 * i + 2] = self._particle_z_force
+        self._collides(i, False)
 
     def fresh_glass(self) -> float:
         """Serve the next drink in a fresh glass (paper 004 serves each drink in its own):

@@ -35,6 +35,7 @@ LIP_POINTS = 72
 """Points along the lip at which the local head and flow are evaluated."""
 RELEASE_TRIES = 4
 """Lip points tried per particle before the outflow waits for room (a pile at the lip)."""
+_EVEN = np.ones(LIP_POINTS)  # read only
 PENDING_MAX = 2
 """The outflow not yet emitted never exceeds this many particles' volume."""
 
@@ -142,8 +143,8 @@ class Reservoir:
             depth = max(-self.state.head_m, 2.0 * self._particle_r)
             speed = math.sqrt(2.0 * self._g * depth)
             flow = self._orifice * math.pi * self._lip_r**2 * speed
-            q_el = np.ones(LIP_POINTS)
-            speeds = np.full(LIP_POINTS, speed)
+            q_el = _EVEN  # every lip point alike
+            speeds = speed * _EVEN
             outwards = rotation[:, 2]  # along the axis, out of the mouth
         else:
             return []
