@@ -107,6 +107,16 @@ class TargetRegion:
     z_min: float
     z_max: float
 
+    def contains(self, positions: np.ndarray) -> np.ndarray:
+        """(N,) bool: which of the (N, 3) positions [m] lie inside the region."""
+        dx = positions[:, 0] - self.center_xy[0]
+        dy = positions[:, 1] - self.center_xy[1]
+        return (
+            (dx * dx + dy * dy <= self.radius**2)
+            & (positions[:, 2] >= self.z_min)
+            & (positions[:, 2] <= self.z_max)
+        )
+
 
 class ParticleClassifier:
     """Per-step classification of the N particles that have left the cup (vectorised over
@@ -194,13 +204,7 @@ class ParticleClassifier:
             & (local[:, 2] >= self._cling_z[0])
             & (local[:, 2] <= self._cling_z[1])
         )
-        t = self._target
-        dx, dy = positions[:, 0] - t.center_xy[0], positions[:, 1] - t.center_xy[1]
-        on_target = (
-            (dx * dx + dy * dy <= t.radius**2)
-            & (positions[:, 2] >= t.z_min)
-            & (positions[:, 2] <= t.z_max)
-        )
+        on_target = self._target.contains(positions)
         if self._target_motion is not None:
             origin, linear, angular, ((cx, cy), radius) = self._target_motion
             on = (positions[:, 0] - cx) ** 2 + (positions[:, 1] - cy) ** 2 <= radius * radius

@@ -406,12 +406,17 @@ class PouringPlant:
 
     def fresh_glass(self) -> float:
         """Serve the next drink in a fresh glass (paper 004 serves each drink in its own):
-        what rests in the glass leaves the scene and stays counted poured, and the scale
+        what is in the glass leaves the scene with it, counted poured (what rests there,
+        and what still moves inside it: the last of the stream, a splash), and the scale
         weighs the empty glass again (its reading follows within ~0.3 s). Returns the
         volume taken away [ml]. Only in a scene with a scale."""
         if self.scale_sensor is None:
             raise ValueError(f"scene {self.scene.config.kind!r} has no glass on a scale")
-        poured = np.flatnonzero(self.classifier.state == ParticleState.POURED)
+        state = self.classifier.state
+        moving = np.flatnonzero(state == ParticleState.IN_FLIGHT)
+        inside = moving[self.classifier.target.contains(self.particle_positions()[moving])]
+        state[inside] = ParticleState.POURED  # carried away in the glass
+        poured = np.flatnonzero(state == ParticleState.POURED)
         taken = poured[self._in_scene[poured]]
         self._out_of_scene(taken)
         self._in_scene[taken] = False
