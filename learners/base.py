@@ -36,6 +36,13 @@ the episode began] always, the rest as the runner names them (e.g. the columns o
 per-step sensor sequences a learner is fitted on: ``tilt_rad``, ``volume_out_ml``, ...)."""
 
 
+def sensor(sensors: Sensors | Any, name: str) -> Any:
+    """One signal of a sensor sample by name: from the plant's ``Sensors`` record (the
+    runner's loop passes its attributes: ``wrist_ft``, ``cup_rotation``, ...) or from a
+    mapping (a replayed sequence, a test)."""
+    return getattr(sensors, name) if hasattr(sensors, name) else sensors[name]
+
+
 @runtime_checkable
 class BoundLearner(Protocol):
     """Fitted on demonstrations; bounds for a context."""
@@ -59,7 +66,10 @@ class StreamedLearner(Protocol):
     limits and the wait included), names as the frame's (``<phase>/<parameter>``); it may
     name parameters of any phase, the running phase's are applied (``PhaseBounds.update``).
     It must be quick (it runs inside the control loop) and never raise for a sensor value
-    (give no value instead: a name left out keeps its last value)."""
+    (give no value instead: a name left out keeps its last value). Optionally
+    ``begin_phase(name, streamed)``: called when a phase begins, with its name and its
+    streamed parameters (``{parameter name: channel}``), before that phase's first
+    ``update`` (which follows at once)."""
 
     rate_hz: float
     """How often ``update`` is called [Hz]."""
@@ -102,7 +112,7 @@ def save_learner(learner: BoundLearner | StreamedLearner, path: str | Path) -> N
         joblib.dump(learner, tmp, compress=3)
 
 
-def load_learner(path: str | Path) -> BoundLearner:
+def load_learner(path: str | Path) -> BoundLearner | StreamedLearner:
     """A learner saved by ``save_learner``; raises ``ValueError`` for anything else."""
     import joblib
 
@@ -112,6 +122,6 @@ def load_learner(path: str | Path) -> BoundLearner:
         raise
     except Exception as exc:  # joblib/pickle raise many kinds for a file of another sort
         raise ValueError(f"{path}: not a saved learner ({exc})") from exc
-    if not isinstance(learner, BoundLearner):
+    if not isinstance(learner, (BoundLearner, StreamedLearner)):
         raise ValueError(f"{path}: holds a {type(learner).__name__}, not a learner")
     return learner

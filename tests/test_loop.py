@@ -63,7 +63,8 @@ def test_a_streamed_learner_runs_at_its_rate_and_its_bound_is_met():
     outcome = run_loop(plant, sequencer, frames, 30.0, settle_s=0.0, learners=[learner])
     assert outcome.finished and sequencer.failed_cycles == 0
     steps = plant.steps
-    assert learner.calls == pytest.approx(steps / 100, abs=2)  # every 100 steps at 1 kHz
+    # every 100 steps at 1 kHz, and once more as each of the 3 phases begins
+    assert learner.calls == pytest.approx(steps / 100 + 3, abs=2)
     assert learner.seen == {Sensors}
     tilt = sequencer.timeline[1]
     assert tilt.ended_by is EndReason.CONVERGED and tilt.outside_bounds == {}
@@ -91,3 +92,35 @@ def test_a_monitor_sees_sensors_and_the_phase_bounds_and_ends_the_phase():
     assert set(seen) == {(Sensors, PhaseBounds)}
     tilt = sequencer.timeline[1]
     assert tilt.ended_by is EndReason.EVENT and tilt.end_s == pytest.approx(3.0, abs=0.002)
+
+
+class PhaseListener(TiltStreamer):
+    """A streamed learner that hears when each phase begins (``begin_phase``)."""
+
+    rate_hz = 10.0
+
+    def __init__(self, band: tuple[float, float]) -> None:
+        super().__init__(band)
+        self.begun: list[tuple[str, dict, float]] = []
+        self.updates: list[float] = []
+
+    def begin_phase(self, name, streamed):
+        self.begun.append((name, dict(streamed), len(self.updates)))
+
+    def update(self, sensors):
+        self.updates.append(sensors.time_s)
+        return super().update(sensors)
+
+
+def test_a_learner_hears_each_phase_begin_and_is_updated_at_once():
+    frame = load_motion_frame(POUR).bind({}, use_defaults=True)
+    plant, sequencer, frames = kinematic_setup(frame)
+    default = frame.parameters()[TILT].value
+    learner = PhaseListener((default[0] - 0.01, default[1] - 0.01))
+    run_loop(plant, sequencer, frames, 30.0, settle_s=0.0, learners=[learner])
+    names = [name for name, _, _ in learner.begun]
+    assert names == [record.name for record in sequencer.timeline]
+    assert all(streamed == {} for _, streamed, _ in learner.begun)  # pour.yaml streams none
+    for (name, _, calls), record in zip(learner.begun, sequencer.timeline, strict=True):
+        # the first update after begin_phase is in the phase's first cycle, not 100 ms later
+        assert learner.updates[calls] == pytest.approx(record.start_s, abs=0.0015), name

@@ -81,7 +81,9 @@ class LoopOutcome:
 class StreamedLearners:
     """Calls each streamed learner at its ``rate_hz`` (every cycle if it has none) and writes
     what it says into the active phase; held values are written again when a phase begins
-    (a learner may stream a later phase's parameters)."""
+    (a learner may stream a later phase's parameters). When a phase begins, a learner with
+    ``begin_phase(name, streamed)`` hears of it (the phase's name, its streamed parameters
+    with their channels) and is updated at once."""
 
     def __init__(self, learners: Sequence[Any], dt: float) -> None:
         self.learners = list(learners)
@@ -97,12 +99,16 @@ class StreamedLearners:
     def __call__(self, step: int, sensors: Any, bounds: PhaseBounds | None) -> None:
         if bounds is None:
             return
-        if bounds is not self._bounds:  # a new phase: what is held applies to it too
+        begins = bounds is not self._bounds
+        if begins:  # a new phase: what is held applies to it too
             self._bounds = bounds
             if self.held:
                 bounds.update(self.held)
+            for learner in self.learners:
+                if hasattr(learner, "begin_phase"):
+                    learner.begin_phase(bounds.phase, bounds.streamed)
         for learner, every in zip(self.learners, self.every, strict=True):
-            if step % every == 0:
+            if begins or step % every == 0:
                 values = learner.update(sensors)
                 if values:
                     self.held.update(values)
