@@ -79,7 +79,10 @@ class PHMM:
     data dimension and every parameter (mean 0, SD 1 over the demonstrations) and keeps the
     scales; means, covariances and regressions are returned in the data's own units.
     ``reg``: added to every covariance's diagonal (standardised units); ``ridge``: on W
-    (one demonstration cannot tell W from mu_bar: the ridge makes W 0 then)."""
+    (one demonstration cannot tell W from mu_bar: the ridge makes W 0 then).
+    ``covariance``: ``"full"`` or ``"diag"`` (each state's dimensions independent: GMR then
+    gives each state's mean output, and a state cannot stretch along a trend of the data
+    beyond what was demonstrated)."""
 
     def __init__(
         self,
@@ -89,9 +92,13 @@ class PHMM:
         ridge: float = 1e-3,
         max_iter: int = 100,
         tol: float = 1e-4,
+        covariance: str = "full",
     ) -> None:
         if n_states < 1 or n_params < 0:
             raise ValueError(f"n_states {n_states} >= 1 and n_params {n_params} >= 0 needed")
+        if covariance not in ("full", "diag"):
+            raise ValueError(f"covariance {covariance!r}: 'full' or 'diag'")
+        self.covariance = covariance
         self.n_states, self.n_params = n_states, n_params
         self.reg, self.ridge, self.max_iter, self.tol = reg, ridge, max_iter, tol
         self.log_likelihoods: list[float] = []
@@ -149,13 +156,16 @@ class PHMM:
         for i in range(k):
             chunk = np.vstack(parts[i])
             self._wb[i, :, -1] = chunk.mean(axis=0)
-            self.covs[i] = np.cov(chunk.T).reshape(d, d) + self.reg * np.eye(d)
+            self.covs[i] = self._shaped(np.cov(chunk.T).reshape(d, d)) + self.reg * np.eye(d)
         mean_len = np.mean([len(z) for z in zs]) / k
         stay = 1.0 - 1.0 / max(mean_len, 2.0)
         self.trans = np.diag(np.full(k, stay)) + np.diag(np.full(k - 1, 1.0 - stay), 1)
         self.trans[-1, -1] = 1.0
         self.start = np.zeros(k)
         self.start[0] = 1.0
+
+    def _shaped(self, cov: np.ndarray) -> np.ndarray:
+        return np.diag(np.diag(cov)) if self.covariance == "diag" else cov
 
     def _log_b(self, z: np.ndarray, omega: np.ndarray) -> np.ndarray:
         means = self._wb @ omega  # (K, D)
@@ -190,7 +200,7 @@ class PHMM:
                 r = z - self._wb[i] @ omega
                 scatter += (r * g[:, None]).T @ r
                 weight += g.sum()
-            self.covs[i] = scatter / max(weight, 1e-12) + self.reg * np.eye(d)
+            self.covs[i] = self._shaped(scatter / max(weight, 1e-12)) + self.reg * np.eye(d)
         counts = sum(p.xi_sum for p in posteriors)
         mask = np.eye(k, dtype=bool) | np.eye(k, k, 1, dtype=bool)  # left-right
         counts = np.where(mask, counts, 0.0) + 1e-12 * mask
@@ -235,7 +245,8 @@ class PHMM:
     @property
     def n_free_parameters(self) -> int:
         k, d, p = self.n_states, self.n_dims_, self.n_params
-        return k * d * (p + 1) + k * d * (d + 1) // 2 + (k - 1)  # means, covariances, a_ii
+        per_state = d if self.covariance == "diag" else d * (d + 1) // 2
+        return k * d * (p + 1) + k * per_state + (k - 1)  # means, covariances, a_ii
 
     def bic(
         self, sequences: Sequence[np.ndarray], thetas: Sequence[np.ndarray] | None = None
