@@ -10,7 +10,7 @@ from typing import NoReturn
 
 from cbmc import arguments
 from cbmc.errors import CbmcError
-from cbmc.learners.registry import CAMPAIGN_LEARNERS, LEARNERS
+from cbmc.learners.registry import CAMPAIGN_LEARNERS, LEARNERS, STREAMED_LEARNERS
 from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.runner.evaluation.campaign import CONDITIONS
 
@@ -242,11 +242,42 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate_drinks(args: argparse.Namespace) -> int:
+    import json
+
+    from cbmc.runner.evaluation.drinks import evaluate_drinks
+
+    summary = evaluate_drinks(
+        args.out,
+        args.learner,
+        sequences=25 if args.episodes is None else args.episodes,
+        workers=args.workers,
+        executor=args.executor,
+        seed=args.seed,
+        frame=args.frame,
+    )
+    print((Path(args.out) / "drinks.md").read_text(encoding="utf-8"))
+    if summary["sequences_failed"]:
+        print(
+            f"{len(summary['sequences_failed'])} sequences failed; see {args.out}/errors.jsonl "
+            "(they are run again when the campaign is resumed)",
+            file=sys.stderr,
+        )
+        return 1
+    if args.json:
+        print(json.dumps(summary["headline"]))
+    return 0
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     import json
 
+    if args.learner in STREAMED_LEARNERS:
+        return _evaluate_drinks(args)
     from cbmc.runner.evaluation.evaluate import evaluate
 
+    if args.episodes is None:
+        args.episodes = 200
     conditions = [c.strip() for c in args.conditions.split(",") if c.strip()]
     summary = evaluate(
         args.out,
@@ -406,10 +437,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     generate.add_argument(
         "--protocol",
-        choices=("paper002", "glass"),
+        choices=("paper002", "glass", "drinks"),
         default="paper002",
         help="paper002: onto the maker (6 participants x 30); glass: water into the glass on "
-        "the scale from the 9 training containers, 288 pours (papers 000 and 004)",
+        "the scale from the 9 training containers, 288 pours (papers 000 and 004); drinks: "
+        "paper 004's four 100 ml drinks in a row, each in a fresh glass (18 sequences)",
     )
     generate.add_argument(
         "--participants", type=arguments.count, default=6, help="how many of the 6 (1-6)"
@@ -456,15 +488,25 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", required=True, metavar="FILE.joblib", type=arguments.output_file)
     train.set_defaults(run=_train)
     evaluate = commands.add_parser(
-        "evaluate", help="paper 002's evaluation: Table II/III, Fig. 3 (resumable campaign)"
+        "evaluate",
+        help="a paper's evaluation as a resumable campaign: rf (paper 002: Table II/III, "
+        "Fig. 3), phmm / hmm-gmr (paper 004: four drinks in a row into the glass)",
     )
-    evaluate.add_argument("--learner", default="rf", choices=CAMPAIGN_LEARNERS)
+    evaluate.add_argument(
+        "--learner", default="rf", choices=[*CAMPAIGN_LEARNERS, *STREAMED_LEARNERS]
+    )
     evaluate.add_argument(
         "--conditions",
         default="learned,fixed,monitored",
         help=f"comma-separated, of: {', '.join(CONDITIONS)}",
     )
-    evaluate.add_argument("--episodes", type=arguments.count, default=200, help="per condition")
+    evaluate.add_argument(
+        "--episodes",
+        type=arguments.count,
+        default=None,
+        help="per condition (default 200); for phmm / hmm-gmr: four-drink sequences per "
+        "learner (default 25), plus one on an unseen container",
+    )
     evaluate.add_argument("--workers", type=arguments.count, default=1)
     evaluate.add_argument("--executor", choices=["process", "ray"], default="process")
     evaluate.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)

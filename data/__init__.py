@@ -1,8 +1,8 @@
 """The shipped data of cbmc, installed as package data (``cbmc.data``).
 
-This folder holds files only; ``demos_table()`` and ``sequence_set()`` tell code where the
-default demonstration feature table and the sequence data set are installed, wherever cbmc
-was installed from.
+This folder holds files only; ``demos_table()``, ``sequence_set()`` and ``drinks_set()``
+tell code where the default demonstration feature table and the sequence data sets are
+installed, wherever cbmc was installed from.
 """
 
 from __future__ import annotations
@@ -15,6 +15,12 @@ def sequence_set() -> Path:
     """The sequence data set, ``sequences.h5``: 60 Hz pours into the glass (this folder's
     README; read it with ``cbmc.learners.sequence_set.read_sequence_set``)."""
     return Path(str(files(__name__) / "sequences.h5"))
+
+
+def drinks_set() -> Path:
+    """Paper 004's drinks, ``drinks.h5``: four-drink sequences, each drink in a fresh glass,
+    in the sequence data set's format (60 Hz; this folder's README)."""
+    return Path(str(files(__name__) / "drinks.h5"))
 
 
 def demos_table() -> Path:

@@ -62,7 +62,7 @@ DRINK_SEQUENCES = (
     ("beaker", (0.6, 0.7, 0.8, 0.9)),
 )
 """The containers (the two that hold four drinks with room to spare) and their fills."""
-PROTOCOLS = ("paper002", "glass")
+PROTOCOLS = ("paper002", "glass", "drinks")
 LOWER_OVER_M = {"glass": 0.03}
 """How much lower than over the maker the demonstrators hold the cup over a target [m]:
 water poured into a glass from close to its rim splashes out of it less."""
@@ -164,6 +164,32 @@ def glass_protocol(seed: int = 0) -> list[Trial]:
         for k, fill in enumerate(fills):
             label = f"{name}_f{fill:.2f}_drinks"
             trials.append(glass_trial(label, j + k, fill, 90_000 + j * 1000 + k, name, DRINKS_ML))
+    return trials
+
+
+def drinks_protocol(seed: int = 0) -> list[Trial]:
+    """Paper 004's protocol as the paper serves it: the four-drink sequences of
+    ``DRINK_SEQUENCES``, each drink in a fresh glass (``Trial.fresh_glass``), each sequence
+    by two participants (the glass protocol's one, and the next)."""
+    trials = []
+    for j, (name, fills) in enumerate(DRINK_SEQUENCES):
+        for k, fill in enumerate(fills):
+            for turn in range(2):
+                who = (j + k + turn) % len(PARTICIPANTS)
+                trials.append(
+                    Trial(
+                        f"{name}_f{fill:.2f}_p{who + 1}_fresh",
+                        who,
+                        fill,
+                        seed * 100_000 + 95_000 + j * 1000 + k * 10 + turn,
+                        kind="glass",
+                        container=name,
+                        goals_ml=DRINKS_ML,
+                        attrs=(("style", "paper004"),),
+                        repeat=False,
+                        fresh_glass=True,
+                    )
+                )
     return trials
 
 
@@ -345,11 +371,11 @@ def generate(
         attrs={"format": "cbmc-episodes-1", "kind": "demonstrations", "protocol": protocol_name},
     )
     done = {name.split("_repeat")[0] for name in store.episodes()}
-    trials = (
-        [spec.trial() for spec in protocol(participants, seed)]
-        if protocol_name == "paper002"
-        else glass_protocol(seed)
-    )
+    trials = {
+        "paper002": lambda: [spec.trial() for spec in protocol(participants, seed)],
+        "glass": lambda: glass_protocol(seed),
+        "drinks": lambda: drinks_protocol(seed),
+    }[protocol_name]()
     todo = [trial for trial in trials if trial.name not in done]
     start, finished = time.perf_counter(), 0
     with ProcessPoolExecutor(max_workers=workers) as pool:
