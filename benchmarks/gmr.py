@@ -1,8 +1,11 @@
 """Benchmark of one online GMR update on a PHMM (paper 004): ``StreamedGMR.step`` (the
 forward variable advanced with the F/T, then the regression of the command), what the
-streamed PHMM learner does every control cycle. A model of 5 states over [F/T (6); command
-(1)] fitted on synthetic left-right demonstrations; the step replays one held-out
-demonstration. Prints one JSON object (median and p99 [us]).
+streamed PHMM learner does every update. A model of 5 states over [F/T (6); command (1)]
+fitted on synthetic left-right demonstrations; the step replays one held-out demonstration.
+Then the whole update of the shipped drinks learner (``cbmc.learners.tilt_gmr``: filter,
+features, forward variable, regression, the bounds it streams), fitted as ``cbmc evaluate
+--learner phmm`` fits it and fed the F/T of its own demonstration. Prints one JSON object
+(median and p99 [us]).
 
     python benchmarks/gmr.py [--steps 20000] [--states 5]
 """
@@ -34,6 +37,33 @@ def _demonstrations(n: int, states: int, rng: np.random.Generator) -> tuple[list
     return sequences, thetas
 
 
+def _learner_update_us(steps: int) -> np.ndarray:
+    """[us] per ``TiltRateGMR.update`` of the shipped PHMM over its demonstration's F/T."""
+    from cbmc.learners.tilt_gmr import FT_CHANNELS
+    from cbmc.runner.evaluation.drinks import fit_learner
+
+    learner = fit_learner("phmm")
+    pours = [p for p in _drinks() if p.name in set(learner.demonstrations_)]
+    ft = np.vstack([np.column_stack([p.channel(c) for c in FT_CHANNELS]) for p in pours])
+    learner.reset({"cup_height_m": 0.108, "lip_radius_m": 0.05})
+    learner.begin_phase("drink-1", {"drink-1/wait": "tilt", "drink-1/cup-top-above-bottom": "tilt"})
+    upright = np.eye(3)
+    times = np.empty(steps)
+    for k in range(steps):
+        sample = {"wrist_ft": ft[k % len(ft)], "cup_rotation": upright}
+        start = time.perf_counter_ns()
+        learner.update(sample)
+        times[k] = (time.perf_counter_ns() - start) / 1000.0
+    return times
+
+
+def _drinks() -> list:
+    from cbmc.data import drinks_set
+    from cbmc.learners.sequence_set import read_sequence_set
+
+    return read_sequence_set(drinks_set()).pours
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
@@ -52,6 +82,7 @@ def main() -> None:
         start = time.perf_counter_ns()
         regressor.step(x)
         times[k] = (time.perf_counter_ns() - start) / 1000.0
+    learner_times = _learner_update_us(args.steps)
     print(
         json.dumps(
             {
@@ -62,6 +93,8 @@ def main() -> None:
                 "steps": args.steps,
                 "median_us": round(float(np.median(times)), 2),
                 "p99_us": round(float(np.percentile(times, 99)), 2),
+                "learner_update_median_us": round(float(np.median(learner_times)), 2),
+                "learner_update_p99_us": round(float(np.percentile(learner_times, 99)), 2),
                 "machine": platform.processor() or platform.machine(),
             }
         )

@@ -19,12 +19,21 @@ LEARNERS: dict[str, str] = {
 CAMPAIGN_LEARNERS = tuple(name for name in LEARNERS if name != "fixed")
 """The learners an evaluation compares (``fixed`` is the evaluation's own baseline)."""
 
+STREAMED_LEARNERS: dict[str, str] = {
+    "phmm": "cbmc.learners.tilt_gmr:TiltRateGMR",
+    "hmm-gmr": "cbmc.learners.hmm_gmr:HMMTiltRateGMR",
+}
+"""Streamed learners of paper 004's drinks (``cbmc evaluate --learner phmm``)."""
+
 
 def learner_class(name: str) -> type:
-    """The class registered as ``name``; ``ValueError`` names the known ones."""
-    if name not in LEARNERS:
-        raise ValueError(f"unknown learner {name!r}; known: {', '.join(LEARNERS)}")
-    module, _, cls = LEARNERS[name].partition(":")
+    """The class registered as ``name`` (static or streamed); ``ValueError`` names the
+    known ones."""
+    where = LEARNERS.get(name) or STREAMED_LEARNERS.get(name)
+    if where is None:
+        known = ", ".join([*LEARNERS, *STREAMED_LEARNERS])
+        raise ValueError(f"unknown learner {name!r}; known: {known}")
+    module, _, cls = where.partition(":")
     return getattr(import_module(module), cls)
 
 

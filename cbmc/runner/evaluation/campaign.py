@@ -440,26 +440,35 @@ class Campaign:
         return [done[spec.name] for spec in self.specs if spec.name in done]
 
 
-def _execute(specs: list[EpisodeSpec], workers: int, executor: str) -> Iterator[dict[str, Any]]:
+def _execute(
+    specs: list[Any],
+    workers: int,
+    executor: str,
+    run: Callable[[Any], dict[str, Any]] = run_episode_spec,
+) -> Iterator[dict[str, Any]]:
+    """``run(spec)`` for every spec, in this process or ``workers`` others, results as they
+    finish (``run`` must be a module-level function that never raises)."""
     if not specs:
         return
     if executor == "ray":
-        yield from _execute_ray(specs, workers)
+        yield from _execute_ray(specs, workers, run)
     elif executor == "process" and workers > 1:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(run_episode_spec, spec) for spec in specs]
+            futures = [pool.submit(run, spec) for spec in specs]
             for future in as_completed(futures):
                 yield future.result()
     elif executor == "process":
         for spec in specs:
-            yield run_episode_spec(spec)
+            yield run(spec)
     else:
         raise CbmcError(f"unknown executor {executor!r}; allowed: process, ray")
 
 
-def _execute_ray(specs: list[EpisodeSpec], workers: int) -> Iterator[dict[str, Any]]:
+def _execute_ray(
+    specs: list[Any], workers: int, run: Callable[[Any], dict[str, Any]] = run_episode_spec
+) -> Iterator[dict[str, Any]]:
     try:
         import ray
     except ImportError:
@@ -475,7 +484,7 @@ def _execute_ray(specs: list[EpisodeSpec], workers: int) -> Iterator[dict[str, A
             log_to_driver=False,
             include_dashboard=False,
         )
-    remote = ray.remote(num_cpus=1)(run_episode_spec)
+    remote = ray.remote(num_cpus=1)(run)
     try:
         pending = [remote.remote(spec) for spec in specs]
         while pending:

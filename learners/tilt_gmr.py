@@ -1,0 +1,280 @@
+"""Paper 004's skill as a streamed learner: the tilt rate regressed from the wrist F/T.
+
+``TiltRateGMR`` is fitted on pours of a sequence data set (``cbmc.learners.sequence_set``,
+one drink each). Each pour is encoded from the moment its tilt begins (the data set's rest
+before it would teach "at rest, stay at rest") as [features of the F/T; omega] at the data
+set's rate (60 Hz): the F/T low-passed the same way in fitting and online (first order,
+``smoothing_s``), read as ``features`` that do not depend on how the hand turned the cup
+about its axis (``ft_features``; by default the force's magnitude alone, what the hand
+holds); ``omega`` [rad/s] the cup's tilt rate. With ``parametric=True`` the model is paper
+004's PHMM, its means linear in theta = |F| at rest before the pour [N] (what the held
+container weighs: the initial F/T reading, eqs. 1-2; one number, as the six readings at rest
+all scale with the held mass); with ``False`` the classic HMM (``cbmc.learners.hmm_gmr``).
+``n_states`` a tuple: the number of states chosen by BIC, as the paper does.
+
+Choices measured in closed loop on paper 002's cup (the records are in the issue notes):
+- Diagonal covariances (``covariance="diag"``). GMR (eqs. 3-5) then gives each state's mean
+  command weighted by the forward variable. With full covariances the within-state
+  regression of omega on an F/T that changes only when the cup moves has a resting fixed
+  point (the cup stopped at 6 degrees and never poured), and a pouring state stretched
+  along its own trend (weight falling as the tilt grows) explained a pour far beyond the
+  demonstrated one, so the tilt back never came (all the liquid out).
+- The force's magnitude alone. With the tilt the F/T sees and the torque across the axis
+  as well, the robot's own tilt profile (not the demonstrator's) decided when the states
+  changed: drinks of 40-200 ml and phases that timed out. With the force alone the states
+  are the weight's course (tilt until the weight starts to fall, pour, tilt back when it
+  has fallen as far as in the demonstration): theta carries the fill.
+
+Online, in each phase that streams parameters on its ``channel`` (the drinks of
+``motionframes/pour-drinks.yaml``): the first ``theta_window_s`` hold the cup upright and
+read theta, then every update advances the HMM's forward variable with the filtered
+features (``cbmc.learners.phmm.StreamedGMR``) and regresses omega. The commanded tilt alpha
+is omega integrated; it becomes bounds that pass through the QP:
+
+- the tilt rows (``cup-top-behind-bottom``, ``cup-top-above-bottom``: the cup's axis times
+  its height h) = h (sin alpha, cos alpha) +- ``tolerance_m``;
+- the lip rows (``cup-bottom-behind-glass``, ``cup-bottom-left-glass``): the cup's bottom
+  placed so that its lip, the rim's lowest point, stays ``lip_short_m`` short of the
+  glass's centre along the direction the cup leans, as the demonstrators held it
+  (``cbmc.robots.demonstrator``). From the cup's measured axis a (kinematics): u = the
+  direction of a_xy + (sin 10 deg, 0) (a cup near upright: toward the glass, the frame's
+  tilt direction), bottom - glass = -(lip_short_m + r cos alpha) u - h a_xy. (Near its
+  joint limits the arm cannot keep the axis in the x-z plane: measured on paper 002's cup,
+  it leaned 15 degrees sideways, and a lip row that assumed the x-z plane spilled 26 ml
+  beside the glass.)
+- the rotational velocity limits: +-(|omega| + ``rate_margin_rad_s``);
+- the phase's wait: long while the drink runs; short once the forward variable has reached
+  the tilt back (the state of the most negative mean command) or a later one (weight >=
+  ``done_weight``) and alpha is back upright, so the phase ends.
+
+The container's height and lip radius come with the context (``cup_height_m``,
+``lip_radius_m``: the robot knows what it holds). Plain numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from cbmc.learners.base import Sensors, StreamedValue, sensor
+from cbmc.learners.phmm import PHMM, StreamedGMR
+from cbmc.learners.sequence_set import Pour
+
+FT_CHANNELS = ("fx_n", "fy_n", "fz_n", "tx_nm", "ty_nm", "tz_nm")
+COMMAND = "angular_velocity_rad_s"
+MAX_TILT_RAD = math.radians(150.0)
+TILT_ROWS = ("cup-top-behind-bottom", "cup-top-above-bottom")
+LIP_ROWS = ("cup-bottom-behind-glass", "cup-bottom-left-glass")
+ONSET_RAD_S = 0.05  # a pour's encoding starts where its tilt rate first exceeds this
+HOLD_WAIT_S = 3600.0  # the wait while a drink runs: the phase cannot end by converging
+LEAN_PRIOR = np.array([math.sin(math.radians(10.0)), 0.0])
+"""Added to the axis's horizontal part before it gives the lean's direction: the frame tilts
+toward +x; a cup within a few degrees of upright leans any way its servos let it."""
+
+
+FEATURES = ("force_n", "tilt_rad", "torque_nm")
+"""What the model can read of the wrist F/T (``ft_features``)."""
+
+
+def ft_features(ft: np.ndarray, names: Sequence[str] = FEATURES) -> np.ndarray:
+    """(..., len(names)) features of (..., 6) wrist F/T [f; tau] in the cup's axes:
+    ``force_n`` the force's magnitude [N] (what the hand holds: it falls as the liquid
+    leaves), ``tilt_rad`` the angle between the force and the cup's axis (the tilt as the
+    F/T sees it), ``torque_nm`` the torque across the axis [N m] (where the liquid's weight
+    acts). None depends on how the hand turned the cup about its axis, which differs
+    between a demonstrator's hand and the controller's: raw x and y parts would not carry
+    over."""
+    ft = np.asarray(ft, dtype=float)
+    across = np.hypot(ft[..., 0], ft[..., 1])
+    every = {
+        "force_n": lambda: np.sqrt(across**2 + ft[..., 2] ** 2),
+        "tilt_rad": lambda: np.arctan2(across, ft[..., 2]),
+        "torque_nm": lambda: np.hypot(ft[..., 3], ft[..., 4]),
+    }
+    unknown = [n for n in names if n not in every]
+    if unknown:
+        raise ValueError(f"unknown F/T features {unknown}; known: {', '.join(FEATURES)}")
+    return np.stack([every[n]() for n in names], axis=-1)
+
+
+def low_pass(samples: np.ndarray, rate_hz: float, smoothing_s: float) -> np.ndarray:
+    """First-order low-pass along axis 0 (time constant ``smoothing_s`` [s], 0: none),
+    started at the first sample: the filter ``TiltRateGMR`` runs online."""
+    if smoothing_s <= 0.0:
+        return np.asarray(samples, dtype=float).copy()
+    keep = math.exp(-1.0 / (rate_hz * smoothing_s))
+    out = np.empty_like(np.asarray(samples, dtype=float))
+    state = np.asarray(samples[0], dtype=float)
+    for t, sample in enumerate(samples):
+        state = keep * state + (1.0 - keep) * sample
+        out[t] = state
+    return out
+
+
+class TiltRateGMR:
+    """PHMM (or classic HMM) + GMR tilt-rate skill from the wrist F/T (see the module)."""
+
+    def __init__(
+        self,
+        n_states: int | tuple[int, ...] = (2, 3, 4, 5),
+        parametric: bool = True,
+        channel: str = "tilt",
+        rate_hz: float = 60.0,
+        smoothing_s: float = 0.1,
+        theta_window_s: float = 0.25,
+        tolerance_m: float = 0.002,
+        rate_margin_rad_s: float = 0.2,
+        lip_short_m: float = 0.025,
+        done_weight: float = 0.9,
+        done_tilt_rad: float = math.radians(3.0),
+        reg: float = 1e-3,
+        ridge: float = 1e-2,
+        covariance: str = "diag",
+        features: tuple[str, ...] = ("force_n", "tilt_rad"),
+    ) -> None:
+        self.n_states, self.parametric, self.channel = n_states, parametric, channel
+        self.rate_hz, self.smoothing_s, self.theta_window_s = rate_hz, smoothing_s, theta_window_s
+        self.tolerance_m, self.rate_margin_rad_s = tolerance_m, rate_margin_rad_s
+        self.lip_short_m, self.done_weight, self.done_tilt_rad = (
+            lip_short_m,
+            done_weight,
+            done_tilt_rad,
+        )
+        self.reg, self.ridge, self.covariance = reg, ridge, covariance
+        self.features = tuple(features)
+        ft_features(np.zeros(6), self.features)  # unknown names: ValueError now
+        self._phase: str | None = None
+
+    # -- fitting ---------------------------------------------------------------------------
+    def encode(self, pour: Pour) -> tuple[np.ndarray, np.ndarray]:
+        """One pour as the model sees it: (T, len(features) + 1) [features of the filtered
+        F/T; omega] from the tilt's start, and theta (P,) (none for the classic HMM)."""
+        ft = np.column_stack([pour.channel(c) for c in FT_CHANNELS]).astype(float)
+        ft = low_pass(ft, self.rate_hz, self.smoothing_s)
+        window = max(1, round(self.theta_window_s * self.rate_hz))
+        theta = np.array([np.linalg.norm(ft[:window, :3], axis=1).mean()])
+        omega = pour.channel(COMMAND).astype(float)
+        moving = np.flatnonzero(omega > ONSET_RAD_S)
+        start = int(moving[0]) if moving.size else 0  # the skill starts with the tilt
+        data = np.column_stack([ft_features(ft, self.features), omega])[start:]
+        return data, theta if self.parametric else np.zeros(0)
+
+    def fit(self, sequences: Sequence[Pour]) -> TiltRateGMR:
+        """EM on the pours (each one drink); ``n_states`` a tuple: the BIC's choice."""
+        if not sequences:
+            raise ValueError("fit needs at least one pour")
+        rates = {float(p.attrs.get("rate_hz", self.rate_hz)) for p in sequences}
+        if rates - {self.rate_hz}:
+            raise ValueError(f"pours at {sorted(rates)} Hz; this learner runs at {self.rate_hz}")
+        encoded = [self.encode(p) for p in sequences]
+        data, thetas = [e[0] for e in encoded], [e[1] for e in encoded]
+        p = 1 if self.parametric else 0
+        choices = self.n_states if isinstance(self.n_states, tuple) else (self.n_states,)
+        self.bic_: dict[int, float] = {}
+        best: PHMM | None = None
+        for k in choices:
+            model = PHMM(k, p, self.reg, self.ridge, covariance=self.covariance)
+            model = model.fit(data, thetas)
+            self.bic_[k] = model.bic(data, thetas)
+            if best is None or self.bic_[k] < self.bic_[best.n_states]:
+                best = model
+        assert best is not None
+        self.model_ = best
+        # the tilt back: the state whose mean command turns the cup back fastest
+        self.back_state_ = int(np.argmin(best.means(self._theta_mid(thetas))[:, -1]))
+        self.demonstrations_ = [p.name for p in sequences]
+        return self
+
+    def _theta_mid(self, thetas: list[np.ndarray]) -> np.ndarray | None:
+        return np.mean(thetas, axis=0) if self.parametric else None
+
+    def fit_report(self) -> list[dict[str, Any]]:
+        """The model chosen, its BIC per number of states and what it was fitted on."""
+        return [
+            {
+                "model": "PHMM" if self.parametric else "HMM",
+                "n_states": self.model_.n_states,
+                "bic": {str(k): round(v, 1) for k, v in self.bic_.items()},
+                "pours": list(self.demonstrations_),
+            }
+        ]
+
+    # -- streaming -------------------------------------------------------------------------
+    def reset(self, context: Mapping[str, float]) -> None:
+        """A new episode: the held container's height and lip radius [m] from ``context``."""
+        missing = [k for k in ("cup_height_m", "lip_radius_m") if k not in context]
+        if missing:
+            raise ValueError(f"the context must give {', '.join(missing)}")
+        self._h, self._r = float(context["cup_height_m"]), float(context["lip_radius_m"])
+        self._phase = None
+
+    def begin_phase(self, name: str, streamed: Mapping[str, str]) -> None:
+        """A phase begins: it is a drink if it streams parameters on this channel."""
+        mine = [p for p, ch in streamed.items() if ch == self.channel]
+        self._phase = name if mine else None
+        self._names = set(mine)
+        self._filtered: np.ndarray | None = None
+        self._window: list[np.ndarray] = []
+        self._gmr: StreamedGMR | None = None
+        self._alpha, self._omega = 0.0, 0.0
+        self._axis = np.array([0.0, 0.0, 1.0])
+        self._done = False
+        self.weights_ = np.zeros(0)
+
+    def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
+        if self._phase is None:
+            return {}
+        ft = np.asarray(sensor(sensors, "wrist_ft"), dtype=float)
+        axis = np.asarray(sensor(sensors, "cup_rotation"), dtype=float)[:, 2]
+        if np.all(np.isfinite(axis)):
+            self._axis = axis
+        if not np.all(np.isfinite(ft)):
+            return {}  # a broken sample: hold the last values
+        keep = math.exp(-1.0 / (self.rate_hz * self.smoothing_s)) if self.smoothing_s else 0.0
+        self._filtered = ft if self._filtered is None else keep * self._filtered + (1 - keep) * ft
+        x = self._filtered
+        if self._gmr is None:
+            self._window.append(x.copy())
+            if len(self._window) < max(1, round(self.theta_window_s * self.rate_hz)):
+                return self._values()
+            self._start_regression()
+        f = ft_features(x, self.features)
+        h = self._gmr.weights(f)
+        self._omega = float(self._gmr.predict(f, h)[0])
+        self._alpha = min(max(self._alpha + self._omega / self.rate_hz, 0.0), MAX_TILT_RAD)
+        self.weights_ = h
+        if h[self.back_state_ :].sum() >= self.done_weight and self._alpha <= self.done_tilt_rad:
+            self._done = True
+        return self._values()
+
+    def _start_regression(self) -> None:
+        window = np.array(self._window)
+        theta = (
+            np.array([np.linalg.norm(window[:, :3], axis=1).mean()]) if self.parametric else None
+        )
+        self.theta_ = theta
+        # the forward variable starts with the tilt, as the encoding of the pours does
+        n = len(self.features)
+        self._gmr = self.model_.regressor(theta, range(n), [n])
+
+    def _values(self) -> dict[str, StreamedValue]:
+        p, h, a, tol = self._phase, self._h, self._alpha, self.tolerance_m
+        out: dict[str, StreamedValue] = {}
+        axis = (h * math.sin(a), h * math.cos(a))
+        for row, value in zip(TILT_ROWS, axis, strict=True):
+            out[f"{p}/{row}"] = (value - tol, value + tol)
+        lean = self._axis[:2]
+        toward = lean + LEAN_PRIOR  # nearly upright: toward the glass as the frame tilts
+        u = toward / float(np.hypot(*toward))
+        cos_tilt = float(np.clip(self._axis[2], -1.0, 1.0))
+        bottom = -(self.lip_short_m + self._r * cos_tilt) * u - h * lean
+        for row, value in zip(LIP_ROWS, bottom, strict=True):
+            out[f"{p}/{row}"] = (float(value) - tol, float(value) + tol)
+        cap = abs(self._omega) + self.rate_margin_rad_s
+        out[f"{p}/min-rot-velocity"] = -cap
+        out[f"{p}/max-rot-velocity"] = cap
+        out[f"{p}/wait"] = 0.2 if self._done else HOLD_WAIT_S
+        return {name: v for name, v in out.items() if name in self._names}
