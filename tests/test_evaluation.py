@@ -20,7 +20,7 @@ from cbmc.motion_frame import load_motion_frame
 from cbmc.robots.liquid import GroundTruth, ParticleCounts, ParticleState, TargetRegion
 from cbmc.robots.sensors import Sensors
 from cbmc.runner.evaluation import MIN_WAIT_S, frame_bounds, monitored_frame
-from cbmc.runner.evaluation.campaign import _read_ledger, draw_context
+from cbmc.runner.evaluation.campaign import draw_context, read_ledger
 from cbmc.runner.evaluation.report import campaign_rows, table2_markdown, table2_row
 from cbmc.runner.monitors import (
     STOP_POURING,
@@ -263,7 +263,7 @@ def test_small_evaluation_end_to_end(tmp_path: Path):
         assert summary["headline"][f"{condition}_success_rate"] == row["success_rate"]
     for name in ("table2.md", "table3.md", "fig3.png", "recordings.h5"):
         assert (out / name).stat().st_size > 0
-    ledger = _read_ledger(out / "episodes.jsonl")
+    ledger = read_ledger(out / "episodes.jsonl")
     assert sorted(ledger) == ["fixed_0000", "learned_0000", "monitored_0000"]
     for line in ledger.values():  # the poured volume is the particles counted
         assert line["poured_ml"] == pytest.approx(
@@ -286,7 +286,7 @@ def test_a_killed_campaign_resumes_without_loss_or_duplicates(tmp_path: Path):
         time.sleep(0.2)
     os.kill(writer.pid, signal.SIGKILL)
     writer.wait()
-    first = _read_ledger(ledger)
+    first = read_ledger(ledger)
     assert 1 <= len(first) < 3
     done = subprocess.run(args, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
@@ -315,8 +315,8 @@ def test_the_ray_executor_runs_the_same_campaign(tmp_path: Path):
         timeout=900,
     )
     assert local.returncode == 0 and on_ray.returncode == 0, on_ray.stderr
-    a = _read_ledger(tmp_path / "local" / "episodes.jsonl")["fixed_0000"]
-    b = _read_ledger(out / "episodes.jsonl")["fixed_0000"]
+    a = read_ledger(tmp_path / "local" / "episodes.jsonl")["fixed_0000"]
+    b = read_ledger(out / "episodes.jsonl")["fixed_0000"]
     for key in ("poured_ml", "spilled_ml", "task_time_s", "timeline", "bounds"):
         assert a[key] == b[key]  # the same episode, bit for bit, wherever it ran
 
@@ -561,15 +561,15 @@ def test_a_damaged_ledger_line_is_a_one_line_error_naming_it(
 
 @pytest.mark.parametrize("ending", [b"", b"\n"], ids=["cut", "cut-and-ended"])
 def test_a_cut_last_ledger_line_is_not_counted_and_dropped(tmp_path, ending):
-    from cbmc.runner.evaluation.campaign import _drop_cut_line
+    from cbmc.runner.evaluation.campaign import drop_cut_line
 
     ledger = tmp_path / "episodes.jsonl"
     good = json.dumps({"name": "fixed_0000", "condition": "fixed"}).encode() + b"\n"
     ledger.write_bytes(good + b'{"name": "fixed_0001", "cond' + ending)
-    assert list(_read_ledger(ledger)) == ["fixed_0000"]
-    assert _drop_cut_line(ledger)
+    assert list(read_ledger(ledger)) == ["fixed_0000"]
+    assert drop_cut_line(ledger)
     assert ledger.read_bytes() == good
-    assert not _drop_cut_line(ledger) and ledger.read_bytes() == good
+    assert not drop_cut_line(ledger) and ledger.read_bytes() == good
 
 
 def test_a_ledger_line_cut_short_by_a_kill_is_run_again(learned_campaign, tmp_path, capsys):

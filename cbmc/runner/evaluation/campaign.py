@@ -221,7 +221,7 @@ def _rows(path: Path) -> list[tuple[int, bytes]]:
     return [(number, text) for number, text in enumerate(lines, start=1) if text.strip()]
 
 
-def _read_ledger(path: Path) -> dict[str, dict[str, Any]]:
+def read_ledger(path: Path) -> dict[str, dict[str, Any]]:
     """Finished episodes by name. A last line that is not JSON was cut short by a kill: it
     does not count. Any other line that is not a JSON object with a name raises
     ``CampaignError`` naming the file and line."""
@@ -247,7 +247,7 @@ def _read_ledger(path: Path) -> dict[str, dict[str, Any]]:
     return done
 
 
-def _read_errors(path: Path) -> set[str]:
+def read_errors(path: Path) -> set[str]:
     """Names of the episodes ``errors.jsonl`` says raised (a history: lines it cannot read
     are skipped)."""
     names: set[str] = set()
@@ -262,14 +262,14 @@ def _read_errors(path: Path) -> set[str]:
     return names
 
 
-def _append(path: Path, line: dict[str, Any]) -> None:
+def append_line(path: Path, line: dict[str, Any]) -> None:
     with open(path, "a", encoding="utf-8") as handle:
         handle.write(json.dumps(line) + "\n")
         handle.flush()
         os.fsync(handle.fileno())
 
 
-def _drop_cut_line(path: Path) -> bool:
+def drop_cut_line(path: Path) -> bool:
     """Before appending: cut off a last line that a kill left unfinished (not JSON), and end
     a complete last line that lacks its newline. True if a line was dropped."""
     if not path.exists():
@@ -381,14 +381,14 @@ class Campaign:
                 )
 
     def todo(self) -> list[EpisodeSpec]:
-        done = _read_ledger(self.ledger)
+        done = read_ledger(self.ledger)
         return [spec for spec in self.specs if spec.name not in done]
 
     def failed(self) -> list[str]:
         """This campaign's episodes that raised (``errors.jsonl``) and are not in the ledger:
         the ones still failing. An episode that failed once and later finished is not."""
-        done = _read_ledger(self.ledger)
-        raised = _read_errors(self.errors)
+        done = read_ledger(self.ledger)
+        raised = read_errors(self.errors)
         return [spec.name for spec in self.specs if spec.name in raised and spec.name not in done]
 
     def _recover(self) -> None:
@@ -397,12 +397,12 @@ class Campaign:
             return
         from cbmc.robots.recording import EpisodeStore
 
-        done = _read_ledger(self.ledger)
+        done = read_ledger(self.ledger)
         store = EpisodeStore(self.store_path)
         for name in store.episodes():
             if name not in done:
                 _, attrs = store.read_episode(name)
-                _append(self.ledger, json.loads(attrs["evaluation"]))
+                append_line(self.ledger, json.loads(attrs["evaluation"]))
 
     def run(
         self,
@@ -413,13 +413,13 @@ class Campaign:
         """Run what is left under the folder's lock (``CampaignError`` if another process
         holds it); returns every finished ledger line."""
         with campaign_lock(self.out):
-            if _drop_cut_line(self.ledger):
+            if drop_cut_line(self.ledger):
                 print(
                     f"cbmc: {self.ledger}: dropped a last line cut short by a kill; "
                     "that episode does not count as done",
                     file=sys.stderr,
                 )
-            _drop_cut_line(self.errors)
+            drop_cut_line(self.errors)
             self._recover()
             todo = self.todo()
             store = None
@@ -427,20 +427,20 @@ class Campaign:
                 from cbmc.robots.recording import EpisodeStore
 
                 store = EpisodeStore(self.store_path, attrs={"format": "cbmc-episodes-1"})
-            for finished, result in enumerate(_execute(todo, workers, executor), start=1):
+            for finished, result in enumerate(execute(todo, workers, executor), start=1):
                 if "error" in result:
-                    _append(self.errors, result)
+                    append_line(self.errors, result)
                 else:
                     if store is not None:
                         store.write_episode(result["name"], result["data"], result["attrs"])
-                    _append(self.ledger, result["line"])
+                    append_line(self.ledger, result["line"])
                 if progress is not None:
                     progress(finished, len(todo), result)
-            done = _read_ledger(self.ledger)
+            done = read_ledger(self.ledger)
         return [done[spec.name] for spec in self.specs if spec.name in done]
 
 
-def _execute(
+def execute(
     specs: list[Any],
     workers: int,
     executor: str,
@@ -451,7 +451,7 @@ def _execute(
     if not specs:
         return
     if executor == "ray":
-        yield from _execute_ray(specs, workers, run)
+        yield from execute_ray(specs, workers, run)
     elif executor == "process" and workers > 1:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -466,7 +466,7 @@ def _execute(
         raise CbmcError(f"unknown executor {executor!r}; allowed: process, ray")
 
 
-def _execute_ray(
+def execute_ray(
     specs: list[Any], workers: int, run: Callable[[Any], dict[str, Any]] = run_episode_spec
 ) -> Iterator[dict[str, Any]]:
     try:

@@ -28,13 +28,13 @@ import numpy as np
 from cbmc.errors import CbmcError
 from cbmc.learners.base import atomic_path
 from cbmc.runner.evaluation.campaign import (
-    _append,
-    _drop_cut_line,
-    _execute,
-    _read_errors,
-    _read_ledger,
+    append_line,
     campaign_lock,
+    drop_cut_line,
+    execute,
     print_progress,
+    read_errors,
+    read_ledger,
 )
 
 COMPARED = {"phmm": ("phmm", "hmm-gmr"), "hmm-gmr": ("hmm-gmr",)}
@@ -324,20 +324,20 @@ def evaluate_drinks(
             reports[name] = load_learner(path).fit_report()
         specs = campaign_specs(learners, sequences, seed, frame, paths)
         for path in (ledger, errors):
-            if _drop_cut_line(path):
+            if drop_cut_line(path):
                 print(f"cbmc: {path}: dropped a last line cut short by a kill", file=sys.stderr)
-        done = _read_ledger(ledger)
+        done = read_ledger(ledger)
         todo = [s for s in specs if s.name not in done]
         started = time.perf_counter()
         show = print_progress(started) if progress and todo else None
-        for count, result in enumerate(_execute(todo, workers, executor, run_drinks_spec), 1):
+        for count, result in enumerate(execute(todo, workers, executor, run_drinks_spec), 1):
             if "error" in result:
-                _append(errors, result)
+                append_line(errors, result)
             else:
-                _append(ledger, result["line"])
+                append_line(ledger, result["line"])
             if show is not None:
                 show(count, len(todo), {**result, "line": {"condition": result["name"]}})
-        done = _read_ledger(ledger)
+        done = read_ledger(ledger)
         lines = [done[s.name] for s in specs if s.name in done]
         summary = {
             "made_by": f"cbmc evaluate --learner {learner} --episodes {sequences} --out {out}",
@@ -345,7 +345,7 @@ def evaluate_drinks(
             "learners": reports,
             "sequences_done": len(lines),
             "sequences_failed": sorted(
-                s.name for s in specs if s.name in _read_errors(errors) and s.name not in done
+                s.name for s in specs if s.name in read_errors(errors) and s.name not in done
             ),
             "wall_time_s": round(time.perf_counter() - started, 1),
             **summarise(lines, learners),
