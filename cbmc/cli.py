@@ -242,8 +242,27 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _evaluate_drinks(args: argparse.Namespace) -> int:
+def _campaign_report(
+    args: argparse.Namespace, table: str, failed: int, what: str, as_json: object
+) -> int:
+    """After a campaign: print its table; exit 1 if some of its runs failed, else print the
+    JSON summary when asked (``--json``) and exit 0."""
     import json
+
+    print((Path(args.out) / table).read_text(encoding="utf-8"))
+    if failed:
+        print(
+            f"{failed} {what} failed; see {args.out}/errors.jsonl "
+            "(they are run again when the campaign is resumed)",
+            file=sys.stderr,
+        )
+        return 1
+    if args.json:
+        print(json.dumps(as_json))
+    return 0
+
+
+def _evaluate_drinks(args: argparse.Namespace) -> int:
 
     from cbmc.runner.evaluation.drinks import evaluate_drinks
 
@@ -256,21 +275,11 @@ def _evaluate_drinks(args: argparse.Namespace) -> int:
         seed=args.seed,
         frame=args.frame,
     )
-    print((Path(args.out) / "drinks.md").read_text(encoding="utf-8"))
-    if summary["sequences_failed"]:
-        print(
-            f"{len(summary['sequences_failed'])} sequences failed; see {args.out}/errors.jsonl "
-            "(they are run again when the campaign is resumed)",
-            file=sys.stderr,
-        )
-        return 1
-    if args.json:
-        print(json.dumps(summary["headline"]))
-    return 0
+    failed = len(summary["sequences_failed"])
+    return _campaign_report(args, "drinks.md", failed, "sequences", summary["headline"])
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-    import json
 
     if args.learner in STREAMED_LEARNERS:
         return _evaluate_drinks(args)
@@ -291,17 +300,8 @@ def _evaluate(args: argparse.Namespace) -> int:
         seed=args.seed,
         record=not args.no_record,
     )
-    print((Path(args.out) / "table2.md").read_text(encoding="utf-8"))
-    if summary["failed_episodes"]:
-        print(
-            f"{summary['failed_episodes']} episodes failed; see {args.out}/errors.jsonl "
-            "(they are run again when the campaign is resumed)",
-            file=sys.stderr,
-        )
-        return 1
-    if args.json:
-        print(json.dumps(summary["table2"]))
-    return 0
+    failed = summary["failed_episodes"]
+    return _campaign_report(args, "table2.md", failed, "episodes", summary["table2"])
 
 
 def _pour(args: argparse.Namespace) -> int:

@@ -5,25 +5,26 @@ one drink each). Each pour is encoded from the moment its tilt begins (the data 
 before it would teach "at rest, stay at rest") as [features of the F/T; omega] at the data
 set's rate (60 Hz): the F/T low-passed the same way in fitting and online (first order,
 ``smoothing_s``), read as ``features`` that do not depend on how the hand turned the cup
-about its axis (``ft_features``; by default the force's magnitude alone, what the hand
-holds); ``omega`` [rad/s] the cup's tilt rate. With ``parametric=True`` the model is paper
-004's PHMM, its means linear in theta = |F| at rest before the pour [N] (what the held
-container weighs: the initial F/T reading, eqs. 1-2; one number, as the six readings at rest
-all scale with the held mass); with ``False`` the classic HMM (``cbmc.learners.hmm_gmr``).
-``n_states`` a tuple: the number of states chosen by BIC, as the paper does.
+about its axis (``ft_features``; by default the force's magnitude, what the hand holds, and
+the F/T's own tilt); ``omega`` [rad/s] the cup's tilt rate. With ``parametric=True`` the
+model is paper 004's PHMM, its means linear in theta = |F| at rest before the pour [N]
+(what the held container weighs: the initial F/T reading, eqs. 1-2; one number, as the six
+readings at rest all scale with the held mass); with ``False`` the classic HMM
+(``cbmc.learners.hmm_gmr``). ``n_states`` a tuple: the number of states chosen by BIC, as
+the paper does.
 
-Choices measured in closed loop on paper 002's cup (the records are in the issue notes):
+Choices measured in closed loop on paper 002's cup (issue 15's note has the runs):
 - Diagonal covariances (``covariance="diag"``). GMR (eqs. 3-5) then gives each state's mean
   command weighted by the forward variable. With full covariances the within-state
   regression of omega on an F/T that changes only when the cup moves has a resting fixed
   point (the cup stopped at 6 degrees and never poured), and a pouring state stretched
   along its own trend (weight falling as the tilt grows) explained a pour far beyond the
   demonstrated one, so the tilt back never came (all the liquid out).
-- The force's magnitude alone. With the tilt the F/T sees and the torque across the axis
-  as well, the robot's own tilt profile (not the demonstrator's) decided when the states
-  changed: drinks of 40-200 ml and phases that timed out. With the force alone the states
-  are the weight's course (tilt until the weight starts to fall, pour, tilt back when it
-  has fallen as far as in the demonstration): theta carries the fill.
+- The force's magnitude and the F/T's tilt. With the force alone the forward variable
+  moved through the tilting states by their durations only, and a slow state before the
+  onset could hold the cup short of it (a drink timed out); with the torque across the
+  axis as well, the robot's own tilt profile decided when the states changed (drinks of
+  40-200 ml, phases that timed out). Theta carries the fill.
 
 Online, in each phase that streams parameters on its ``channel`` (the drinks of
 ``motionframes/pour-drinks.yaml``): the first ``theta_window_s`` hold the cup upright and
@@ -70,7 +71,7 @@ TILT_ROWS = ("cup-top-behind-bottom", "cup-top-above-bottom")
 LIP_ROWS = ("cup-bottom-behind-glass", "cup-bottom-left-glass")
 ONSET_RAD_S = 0.05  # a pour's encoding starts where its tilt rate first exceeds this
 HOLD_WAIT_S = 3600.0  # the wait while a drink runs: the phase cannot end by converging
-LEAN_PRIOR = np.array([math.sin(math.radians(10.0)), 0.0])
+LEAN_PRIOR = (math.sin(math.radians(10.0)), 0.0)
 """Added to the axis's horizontal part before it gives the lean's direction: the frame tilts
 toward +x; a cup within a few degrees of upright leans any way its servos let it."""
 
@@ -98,6 +99,14 @@ def ft_features(ft: np.ndarray, names: Sequence[str] = FEATURES) -> np.ndarray:
     if unknown:
         raise ValueError(f"unknown F/T features {unknown}; known: {', '.join(FEATURES)}")
     return np.stack([every[n]() for n in names], axis=-1)
+
+
+_SAMPLE_FEATURES = {  # ft_features of one sample, on floats (the 60 Hz loop's path)
+    "force_n": lambda fx, fy, fz, tx, ty: math.sqrt(fx * fx + fy * fy + fz * fz),
+    "tilt_rad": lambda fx, fy, fz, tx, ty: math.atan2(math.hypot(fx, fy), fz),
+    "torque_nm": lambda fx, fy, fz, tx, ty: math.hypot(tx, ty),
+}
+assert set(_SAMPLE_FEATURES) == set(FEATURES)
 
 
 def low_pass(samples: np.ndarray, rate_hz: float, smoothing_s: float) -> np.ndarray:
@@ -213,35 +222,44 @@ class TiltRateGMR:
 
     def begin_phase(self, name: str, streamed: Mapping[str, str]) -> None:
         """A phase begins: it is a drink if it streams parameters on this channel."""
-        mine = [p for p, ch in streamed.items() if ch == self.channel]
+        mine = {p for p, ch in streamed.items() if ch == self.channel}
         self._phase = name if mine else None
-        self._names = set(mine)
-        self._filtered: np.ndarray | None = None
+        rows = (*TILT_ROWS, *LIP_ROWS, "min-rot-velocity", "max-rot-velocity", "wait")
+        self._keys = tuple(f"{name}/{row}" if f"{name}/{row}" in mine else None for row in rows)
+        self._feature_fns = [_SAMPLE_FEATURES[n] for n in self.features]
+        self._filtered: list[float] | None = None
+        self._keep = math.exp(-1.0 / (self.rate_hz * self.smoothing_s)) if self.smoothing_s else 0.0
         self._window: list[np.ndarray] = []
         self._gmr: StreamedGMR | None = None
         self._alpha, self._omega = 0.0, 0.0
-        self._axis = np.array([0.0, 0.0, 1.0])
+        self._axis = [0.0, 0.0, 1.0]
         self._done = False
         self.weights_ = np.zeros(0)
 
     def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
         if self._phase is None:
             return {}
-        ft = np.asarray(sensor(sensors, "wrist_ft"), dtype=float)
-        axis = np.asarray(sensor(sensors, "cup_rotation"), dtype=float)[:, 2]
-        if np.all(np.isfinite(axis)):
+        raw = np.asarray(sensor(sensors, "wrist_ft"), dtype=float).tolist()
+        rotation = np.asarray(sensor(sensors, "cup_rotation"), dtype=float)
+        axis = rotation[:, 2].tolist()
+        if math.isfinite(sum(axis)):
             self._axis = axis
-        if not np.all(np.isfinite(ft)):
-            return {}  # a broken sample: hold the last values
-        keep = math.exp(-1.0 / (self.rate_hz * self.smoothing_s)) if self.smoothing_s else 0.0
-        self._filtered = ft if self._filtered is None else keep * self._filtered + (1 - keep) * ft
-        x = self._filtered
+        if not math.isfinite(sum(raw)):
+            return {}  # a broken sample (NaN, inf): hold the last values
+        if self._filtered is None:
+            self._filtered = raw
+        else:
+            keep = self._keep
+            self._filtered = [
+                keep * y + (1.0 - keep) * u for y, u in zip(self._filtered, raw, strict=True)
+            ]
         if self._gmr is None:
-            self._window.append(x.copy())
+            self._window.append(self._filtered)
             if len(self._window) < max(1, round(self.theta_window_s * self.rate_hz)):
                 return self._values()
             self._start_regression()
-        f = ft_features(x, self.features)
+        fx, fy, fz, tx, ty, _ = self._filtered
+        f = np.array([fn(fx, fy, fz, tx, ty) for fn in self._feature_fns])
         h = self._gmr.weights(f)
         self._omega = float(self._gmr.predict(f, h)[0])
         self._alpha = min(max(self._alpha + self._omega / self.rate_hz, 0.0), MAX_TILT_RAD)
@@ -261,20 +279,20 @@ class TiltRateGMR:
         self._gmr = self.model_.regressor(theta, range(n), [n])
 
     def _values(self) -> dict[str, StreamedValue]:
-        p, h, a, tol = self._phase, self._h, self._alpha, self.tolerance_m
-        out: dict[str, StreamedValue] = {}
-        axis = (h * math.sin(a), h * math.cos(a))
-        for row, value in zip(TILT_ROWS, axis, strict=True):
-            out[f"{p}/{row}"] = (value - tol, value + tol)
-        lean = self._axis[:2]
-        toward = lean + LEAN_PRIOR  # nearly upright: toward the glass as the frame tilts
-        u = toward / float(np.hypot(*toward))
-        cos_tilt = float(np.clip(self._axis[2], -1.0, 1.0))
-        bottom = -(self.lip_short_m + self._r * cos_tilt) * u - h * lean
-        for row, value in zip(LIP_ROWS, bottom, strict=True):
-            out[f"{p}/{row}"] = (float(value) - tol, float(value) + tol)
+        h, a, tol = self._h, self._alpha, self.tolerance_m
+        ax, ay, az = self._axis
+        tx, ty = ax + LEAN_PRIOR[0], ay + LEAN_PRIOR[1]  # nearly upright: toward the glass
+        norm = math.hypot(tx, ty)
+        reach = self.lip_short_m + self._r * min(max(az, -1.0), 1.0)
+        bx, by = -reach * tx / norm - h * ax, -reach * ty / norm - h * ay
         cap = abs(self._omega) + self.rate_margin_rad_s
-        out[f"{p}/min-rot-velocity"] = -cap
-        out[f"{p}/max-rot-velocity"] = cap
-        out[f"{p}/wait"] = 0.2 if self._done else HOLD_WAIT_S
-        return {name: v for name, v in out.items() if name in self._names}
+        values: tuple[StreamedValue, ...] = (
+            (h * math.sin(a) - tol, h * math.sin(a) + tol),
+            (h * math.cos(a) - tol, h * math.cos(a) + tol),
+            (bx - tol, bx + tol),
+            (by - tol, by + tol),
+            -cap,
+            cap,
+            0.2 if self._done else HOLD_WAIT_S,
+        )
+        return {k: v for k, v in zip(self._keys, values, strict=True) if k is not None}

@@ -198,7 +198,9 @@ def test_summary_counts_drinks_of_clean_sequences_only():
     assert phmm["all"]["failed_drinks"] == 4
     assert phmm["by_drink"]["4"]["mean_error_ml"] == -10.0
     assert phmm["unseen_container"]["mean_abs_error_ml"] == 20.0
-    assert summary["by_learner"]["hmm-gmr"]["all"]["failed_drinks"] == 1
+    hmm = summary["by_learner"]["hmm-gmr"]["all"]
+    assert hmm["failed_drinks"] == 1
+    assert hmm["mean_abs_error_with_failed_ml"] == round(40.0 / 8, 2)  # the failed one: 0
 
 
 def test_evaluate_drinks_refuses_bad_counts_in_one_line(tmp_path):

@@ -291,6 +291,34 @@ def drop_cut_line(path: Path) -> bool:
     return False
 
 
+def keep_settings(out: Path, settings: dict[str, Any]) -> None:
+    """A campaign's ``campaign.json``: written on its first run; a resumed run must bring
+    the same settings (``CbmcError`` names the ones that differ; ``CampaignError`` for a file
+    that is empty or not a JSON object)."""
+    path = out / "campaign.json"
+    if not path.exists():
+        from cbmc.learners.base import atomic_path
+
+        with atomic_path(path) as tmp:
+            tmp.write_text(json.dumps(settings, indent=2), encoding="utf-8")
+        return
+    try:
+        before = json.loads(path.read_text(encoding="utf-8"))
+    except ValueError:
+        before = None
+    if not isinstance(before, dict):
+        raise CampaignError(
+            f"{path}: not a campaign's settings (empty, not JSON or not a JSON object); "
+            "repair it or choose another --out"
+        )
+    changed = [k for k in settings if before.get(k) != settings[k]]
+    if changed:
+        raise CbmcError(
+            f"{out} holds a campaign with other settings ({', '.join(changed)}); "
+            "resume it with the same ones or choose another --out"
+        )
+
+
 _HELD: set[str] = set()  # campaign folders whose lock this process holds
 
 

@@ -32,6 +32,7 @@ from cbmc.runner.evaluation.campaign import (
     campaign_lock,
     drop_cut_line,
     execute,
+    keep_settings,
     print_progress,
     read_errors,
     read_ledger,
@@ -209,15 +210,24 @@ def drink_rows(lines: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _stats(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """The drinks that count (``ok``), and beside them the error over every drink, failed
+    ones included (what the glass really got)."""
     errors = np.array([r["error_ml"] for r in rows if r["ok"]], dtype=float)
     spilled = np.array([r["spilled_ml"] for r in rows if r["ok"]], dtype=float)
-    if not errors.size:
-        return {"drinks": 0, "failed_drinks": len(rows)}
+    every = np.array([r["error_ml"] for r in rows], dtype=float)
 
     def r(v: float) -> float:
         return round(float(v), 2)
 
+    with_failed = r(np.mean(np.abs(every))) if every.size else None
+    if not errors.size:
+        return {
+            "drinks": 0,
+            "failed_drinks": len(rows),
+            "mean_abs_error_with_failed_ml": with_failed,
+        }
     return {
+        "mean_abs_error_with_failed_ml": with_failed,
         "drinks": int(errors.size),
         "failed_drinks": len(rows) - int(errors.size),
         "mean_abs_error_ml": r(np.mean(np.abs(errors))),
@@ -258,9 +268,9 @@ def summarise(lines: Sequence[dict[str, Any]], learners: Sequence[str]) -> dict[
 def drinks_markdown(summary: dict[str, Any]) -> str:
     """The table per drink index (1st-4th) for each learner."""
     lines = [
-        "| learner | drink | drinks | mean abs error [ml] | mean error [ml] | SD [ml] | "
-        "spilled drinks | mean spilled [ml] |",
-        "|---|---|---|---|---|---|---|---|",
+        "| learner | drink | drinks | failed | mean abs error [ml] | mean error [ml] | SD [ml] | "
+        "spilled drinks | mean spilled [ml] | mean abs error, failed included [ml] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for learner, block in summary["by_learner"].items():
         for label, stats in [
@@ -270,9 +280,11 @@ def drinks_markdown(summary: dict[str, Any]) -> str:
         ]:
             lines.append(
                 f"| {learner} | {label} | {stats.get('drinks', 0)} | "
+                f"{stats.get('failed_drinks', 0)} | "
                 f"{stats.get('mean_abs_error_ml', '-')} | {stats.get('mean_error_ml', '-')} | "
                 f"{stats.get('sd_error_ml', '-')} | {stats.get('spilled_drinks', '-')} | "
-                f"{stats.get('mean_spilled_ml', '-')} |"
+                f"{stats.get('mean_spilled_ml', '-')} | "
+                f"{stats.get('mean_abs_error_with_failed_ml', '-')} |"
             )
     return "\n".join(lines) + "\n"
 
@@ -300,18 +312,7 @@ def evaluate_drinks(
     settings = {"learner": learner, "sequences": sequences, "seed": seed, "frame": str(frame)}
     ledger, errors = out / "episodes.jsonl", out / "errors.jsonl"
     with campaign_lock(out):
-        settings_path = out / "campaign.json"
-        if settings_path.exists():
-            before = json.loads(settings_path.read_text(encoding="utf-8"))
-            changed = [k for k in settings if before.get(k) != settings[k]]
-            if changed:
-                raise CbmcError(
-                    f"{out} holds a campaign with other settings ({', '.join(changed)}); "
-                    "resume it with the same ones or choose another --out"
-                )
-        else:
-            with atomic_path(settings_path) as tmp:
-                tmp.write_text(json.dumps(settings, indent=2), encoding="utf-8")
+        keep_settings(out, settings)
         paths, reports = {}, {}
         for name in learners:
             path = out / "learners" / f"{name}.joblib"
@@ -347,7 +348,8 @@ def evaluate_drinks(
             "sequences_failed": sorted(
                 s.name for s in specs if s.name in read_errors(errors) and s.name not in done
             ),
-            "wall_time_s": round(time.perf_counter() - started, 1),
+            "run_wall_time_s": round(time.perf_counter() - started, 1),  # this run's
+            "sequences_wall_time_s": round(sum(line["wall_time_s"] for line in lines), 1),
             **summarise(lines, learners),
         }
         with atomic_path(out / "summary.json") as tmp:

@@ -12,13 +12,12 @@ from pathlib import Path
 from typing import Any
 
 from cbmc.errors import CbmcError
-from cbmc.learners.base import atomic_path
 from cbmc.runner.evaluation.campaign import (
     CONDITIONS,
     LEARNER_OF,
     Campaign,
-    CampaignError,
     campaign_lock,
+    keep_settings,
     print_progress,
 )
 from cbmc.runner.evaluation.report import (
@@ -63,20 +62,6 @@ def train(learner: str, table: str | Path, out: str | Path | None = None) -> Any
 
 def _sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def _read_settings(path: Path) -> dict[str, Any]:
-    """A campaign's ``campaign.json``; ``CampaignError`` if it is empty or not a JSON object."""
-    try:
-        settings = json.loads(path.read_text(encoding="utf-8"))
-    except ValueError:
-        settings = None
-    if not isinstance(settings, dict):
-        raise CampaignError(
-            f"{path}: not a campaign's settings (empty, not JSON or not a JSON object); "
-            "repair it or choose another --out"
-        )
-    return settings
 
 
 def _fitted(name: str, table: Path, path: Path) -> None:
@@ -132,18 +117,7 @@ def evaluate(
         "record": record,
     }
     with campaign_lock(out):
-        settings_path = out / "campaign.json"
-        if settings_path.exists():
-            before = _read_settings(settings_path)
-            changed = [k for k in settings if before.get(k) != settings[k]]
-            if changed:
-                raise CbmcError(
-                    f"{out} holds a campaign with other settings ({', '.join(changed)}); "
-                    "resume it with the same ones or choose another --out"
-                )
-        else:
-            with atomic_path(settings_path) as tmp:
-                tmp.write_text(json.dumps(settings, indent=2), encoding="utf-8")
+        keep_settings(out, settings)
         learner_paths: dict[str, Path] = {}  # slot ("learner", "fixed") -> fitted learner file
         for slot in sorted({LEARNER_OF[c] for c in conditions}):
             name = learner if slot == "learner" else "fixed"
