@@ -223,3 +223,17 @@ def test_evaluate_drinks_refuses_bad_counts_in_one_line(tmp_path):
     assert run.returncode == 2
     assert "below 1" in run.stderr and "Traceback" not in run.stderr
     assert not (tmp_path / "e").exists()
+
+
+def test_each_condition_learns_from_its_own_number_of_demonstrations(drinks):
+    from cbmc.learners.hmm_gmr import HMMTiltRateGMR
+    from cbmc.runner.evaluation.drinks import DEMOS, chosen_demonstrations, fit_learner
+
+    for condition, kind in (("phmm-3demos", TiltRateGMR), ("hmm-gmr", HMMTiltRateGMR)):
+        learner = fit_learner(condition)
+        assert type(learner) is kind and learner.parametric == (kind is TiltRateGMR)
+        chosen = chosen_demonstrations(drinks, DEMOS[condition])
+        assert len(chosen) == 3
+        assert sorted(learner.demonstrations_) == sorted(
+            p.name for p in drinks.pours if p.attrs["episode"] in chosen
+        )

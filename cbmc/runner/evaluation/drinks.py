@@ -38,10 +38,14 @@ from cbmc.runner.evaluation.campaign import (
     read_ledger,
 )
 
-COMPARED = {"phmm": ("phmm", "hmm-gmr"), "hmm-gmr": ("hmm-gmr",)}
-"""The learners a campaign runs for ``--learner``: the PHMM with its baseline."""
-DEMOS = {"phmm": 1, "hmm-gmr": 3}
-"""How many demonstrations (four-drink sequences) each learner is taught from (paper 004)."""
+COMPARED = {"phmm": ("phmm", "phmm-3demos", "hmm-gmr"), "hmm-gmr": ("hmm-gmr",)}
+"""The conditions a campaign runs for ``--learner``: the PHMM from one demonstration, from
+three, and the classic HMM on the same contexts."""
+LEARNER_OF = {"phmm": "phmm", "phmm-3demos": "phmm", "hmm-gmr": "hmm-gmr"}
+"""Each condition's learner (``cbmc.learners.registry.STREAMED_LEARNERS``)."""
+DEMOS = {"phmm": 1, "phmm-3demos": 3, "hmm-gmr": 3}
+"""How many demonstrations (four-drink sequences) each condition is taught from: paper 004
+compares the PHMM from one with the classic HMM from three."""
 CONTAINER = "paper002-cup"
 UNSEEN = ("similar-cup", 0.8)  # a container no demonstration used, and its fill
 FILL_RANGE = (0.6, 0.95)  # of paper 002's cup (817 ml): 490-776 ml, four 100 ml drinks
@@ -99,8 +103,8 @@ def chosen_demonstrations(data: Any, count: int, container: str = CONTAINER) -> 
 
 
 def fit_learner(name: str, sequences: str | Path | None = None) -> Any:
-    """The learner ``name`` fitted on its chosen demonstrations (``DEMOS`` of them) of the
-    drinks data set (default: the shipped ``data/drinks.h5``)."""
+    """The learner of condition ``name`` fitted on its chosen demonstrations (``DEMOS`` of
+    them) of the drinks data set (default: the shipped ``data/drinks.h5``)."""
     from cbmc.learners.registry import learner_class
     from cbmc.learners.sequence_set import read_sequence_set
 
@@ -111,7 +115,7 @@ def fit_learner(name: str, sequences: str | Path | None = None) -> Any:
     data = read_sequence_set(sequences)
     chosen = chosen_demonstrations(data, DEMOS[name])
     pours = [p for p in data.pours if p.attrs.get("episode") in chosen]
-    return learner_class(name)(rate_hz=data.rate_hz).fit(pours)
+    return learner_class(LEARNER_OF[name])(rate_hz=data.rate_hz).fit(pours)
 
 
 def draw_drinks_context(seed: int, index: int) -> tuple[float, tuple[float, float]]:
