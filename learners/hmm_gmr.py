@@ -15,5 +15,4 @@ class HMMTiltRateGMR(TiltRateGMR):
     """``TiltRateGMR`` with ``parametric=False`` and, by default, 5 states."""
 
     def __init__(self, n_states: int | tuple[int, ...] = 5, **params: Any) -> None:
-        params.pop("parametric", None)
         super().__init__(n_states=n_states, parametric=False, **params)

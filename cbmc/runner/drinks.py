@@ -19,7 +19,7 @@ from typing import Any
 from cbmc.motion_frame import MotionFrame, PhaseBounds
 from cbmc.robots.scene import SceneConfig
 from cbmc.runner.demonstrations import SWAP_AFTER_S
-from cbmc.runner.episode import EpisodeResult, run_episode
+from cbmc.runner.episode import EpisodeResult, run_episode, scale_volume_ml
 
 DRINK, PAUSE = "drink-", "pause-"
 
@@ -75,14 +75,10 @@ class GlassServer:
             and not self._served
             and sensors.time_s - self._since_s >= SWAP_AFTER_S
         ):
-            self.close(sensors.time_s, self._scale_ml(sensors))
+            self.close(sensors.time_s, scale_volume_ml(self.plant, sensors.scale_kg))
             self.plant.fresh_glass()
             self._served = True
         return frozenset()
-
-    def _scale_ml(self, sensors: Any) -> float | None:
-        kg = sensors.scale_kg
-        return None if kg is None else kg / self.plant.liquid_density_kg_m3 * 1e6
 
     def close(self, t_s: float, scale_ml: float | None) -> None:
         """End the open drink's account at ``t_s`` (if one is open)."""

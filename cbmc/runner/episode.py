@@ -222,13 +222,12 @@ def run_episode(
         target_pos_m=tuple(float(v) for v in plant.target_pose()[1]),
         wall_time_s=time.perf_counter() - wall,
         end_time_s=plant.time_s,
-        scale_ml=_scale_ml(plant),
+        scale_ml=scale_volume_ml(plant, plant.sensors().scale_kg),
     )
 
 
-def _scale_ml(plant: PouringPlant) -> float | None:
-    """[ml] the scale's last reading as a volume of the scene's liquid, or None without one."""
-    kg = plant.sensors().scale_kg
+def scale_volume_ml(plant: PouringPlant, kg: float | None) -> float | None:
+    """[ml] a scale reading [kg] as a volume of the scene's liquid; None without a scale."""
     return None if kg is None else kg / plant.liquid_density_kg_m3 * 1e6
 
 

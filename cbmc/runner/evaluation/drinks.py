@@ -162,7 +162,7 @@ def run_drinks_spec(spec: DrinksSpec) -> dict[str, Any]:
         from cbmc.learners.base import load_learner
         from cbmc.motion_frame import load_motion_frame
         from cbmc.robots.scene import SceneConfig
-        from cbmc.runner.drinks import run_drinks
+        from cbmc.runner.drinks import learner_context, run_drinks
 
         if spec.learner_path not in _LOADED:
             _LOADED[spec.learner_path] = load_learner(spec.learner_path)
@@ -181,7 +181,7 @@ def run_drinks_spec(spec: DrinksSpec) -> dict[str, Any]:
             "index": spec.index,
             "container": spec.container,
             "fill": spec.fill,
-            "volume_ml": config.fill * config.cup.capacity_m3 * 1e6,
+            "volume_ml": learner_context(config)["volume_ml"],
             "cup_start_xy_m": list(spec.cup_xy),
             "unseen_container": spec.container != CONTAINER,
             **result.to_dict(),
