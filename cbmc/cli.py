@@ -10,7 +10,12 @@ from typing import NoReturn
 
 from cbmc import arguments
 from cbmc.errors import CbmcError
-from cbmc.learners.registry import CAMPAIGN_LEARNERS, LEARNERS, STREAMED_LEARNERS
+from cbmc.learners.registry import (
+    CAMPAIGN_LEARNERS,
+    LEARNERS,
+    STREAMED_CAMPAIGNS,
+    STREAMED_LEARNERS,
+)
 from cbmc.qp.backends import DEFAULT_SOLVER
 from cbmc.runner.evaluation.campaign import CONDITIONS
 
@@ -279,8 +284,76 @@ def _evaluate_drinks(args: argparse.Namespace) -> int:
     return _campaign_report(args, "drinks.md", failed, "sequences", summary["headline"])
 
 
+def _need_torch(what: str) -> None:
+    """Torch (the ``lstm`` extra) before the work starts: exit 2 and one line without it."""
+    from importlib.util import find_spec
+
+    if find_spec("torch") is None:
+        raise CbmcError(f"{what} trains the LSTM in torch: pip install 'cbmc[lstm]'")
+
+
+def _weights(path: str | None) -> str | None:
+    """``path`` if it holds LSTM weights (checked before the work starts)."""
+    if path is None:
+        return None
+    from cbmc.learners.lstm import load_weights
+
+    try:
+        load_weights(path)
+    except ValueError as exc:
+        raise CbmcError(str(exc)) from None
+    return path
+
+
+def _evaluate_lstm(args: argparse.Namespace) -> int:
+    from cbmc.runner.evaluation.pours import evaluate_lstm
+
+    _need_torch("cbmc evaluate --learner lstm")
+    summary = evaluate_lstm(
+        args.out,
+        pours=15 if args.episodes is None else args.episodes,
+        practice=args.practice,
+        round_pours=args.round_pours,
+        rounds=args.rounds,
+        epochs=args.epochs,
+        workers=args.workers,
+        seed=args.seed,
+        weights=_weights(args.weights),
+    )
+    failed = summary["pours_failed_to_run"]
+    return _campaign_report(args, "tables.md", failed, "pours", summary["headline"])
+
+
+def _practice(args: argparse.Namespace) -> int:
+    import json
+
+    from cbmc.runner.practice import gip_batch, gip_gradual, write_json
+
+    _need_torch("cbmc practice")
+    container = _container(args.container)
+    base = _weights(args.weights)
+    if args.mode == "batch":
+        result = gip_batch(base, container, args.pours, Path(args.out), args.seed, args.workers)
+    else:
+        result = gip_gradual(
+            base,
+            container,
+            args.pours,
+            Path(args.out),
+            args.satisfactory_ml,
+            args.rounds,
+            args.seed,
+            args.workers,
+        )
+    write_json(Path(args.out) / "practice.json", result)
+    print(json.dumps(result))
+    return 0
+
+
 def _evaluate(args: argparse.Namespace) -> int:
 
+    if args.learner == "lstm":
+        return _evaluate_lstm(args)
     if args.learner in STREAMED_LEARNERS:
         return _evaluate_drinks(args)
     from cbmc.runner.evaluation.evaluate import evaluate
@@ -490,10 +563,11 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate = commands.add_parser(
         "evaluate",
         help="a paper's evaluation as a resumable campaign: rf (paper 002: Table II/III, "
-        "Fig. 3), phmm / hmm-gmr (paper 004: four drinks in a row into the glass)",
+        "Fig. 3), phmm / hmm-gmr (paper 004: four drinks in a row into the glass), lstm "
+        "(paper 000: single pours, constant-velocity baselines, GiP)",
     )
     evaluate.add_argument(
-        "--learner", default="rf", choices=[*CAMPAIGN_LEARNERS, *STREAMED_LEARNERS]
+        "--learner", default="rf", choices=[*CAMPAIGN_LEARNERS, *STREAMED_CAMPAIGNS]
     )
     evaluate.add_argument(
         "--conditions",
@@ -505,7 +579,23 @@ def build_parser() -> argparse.ArgumentParser:
         type=arguments.count,
         default=None,
         help="per condition (default 200); for phmm / hmm-gmr: four-drink sequences per "
-        "learner (default 25), plus one on an unseen container",
+        "learner (default 25), plus one on an unseen container; for lstm: pours per "
+        "container and model (default 15)",
+    )
+    evaluate.add_argument(
+        "--practice", type=arguments.count, default=24, help="lstm: batch GiP practice pours"
+    )
+    evaluate.add_argument(
+        "--round-pours", type=arguments.count, default=10, help="lstm: gradual GiP per round"
+    )
+    evaluate.add_argument(
+        "--rounds", type=arguments.count, default=3, help="lstm: gradual GiP fine-tunings"
+    )
+    evaluate.add_argument(
+        "--epochs", type=arguments.count, default=150, help="lstm: M0's training epochs"
+    )
+    evaluate.add_argument(
+        "--weights", type=arguments.existing_file, help="lstm: M0 weights (default: trained)"
     )
     evaluate.add_argument("--workers", type=arguments.count, default=1)
     evaluate.add_argument("--executor", choices=["process", "ray"], default="process")
@@ -520,6 +610,31 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--no-record", action="store_true", help="keep no HDF5 recordings")
     evaluate.add_argument("--json", action="store_true", help="also print Table II as JSON")
     evaluate.set_defaults(run=_evaluate)
+    practice = commands.add_parser(
+        "practice",
+        help="paper 000's generalization in practice: practise pours in a new container, "
+        "relabel them, fine-tune the LSTM (a new weights file with its provenance)",
+    )
+    practice.add_argument("--learner", choices=["lstm"], default="lstm")
+    practice.add_argument("--container", required=True, help=CONTAINER_HELP)
+    practice.add_argument("--pours", type=arguments.count, default=24, help="per round")
+    practice.add_argument(
+        "--weights", required=True, type=arguments.existing_file, help="the model to practise"
+    )
+    practice.add_argument("--mode", choices=["batch", "gradual"], default="batch")
+    practice.add_argument(
+        "--rounds", type=arguments.count, default=3, help="gradual: at most this many fine-tunings"
+    )
+    practice.add_argument(
+        "--satisfactory-ml",
+        type=float,
+        default=5.0,
+        help="gradual: stop below this mean |scale - goal| [ml]",
+    )
+    practice.add_argument("--workers", type=arguments.count, default=1)
+    practice.add_argument("--seed", type=arguments.seed, default=0)
+    practice.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)
+    practice.set_defaults(run=_practice)
     pour = commands.add_parser(
         "pour", help="the main job: learn from the shipped demonstrations, pour once, monitored"
     )

@@ -22,8 +22,16 @@ CAMPAIGN_LEARNERS = tuple(name for name in LEARNERS if name != "fixed")
 STREAMED_LEARNERS: dict[str, str] = {
     "phmm": "cbmc.learners.tilt_gmr:TiltRateGMR",
     "hmm-gmr": "cbmc.learners.hmm_gmr:HMMTiltRateGMR",
+    "lstm": "cbmc.learners.lstm_skill:PouringLSTM",
+    "constant-velocity": "cbmc.learners.constant_velocity:ConstantVelocityPour",
+    "constant-velocity-slow": "cbmc.learners.constant_velocity:SlowConstantVelocityPour",
 }
-"""Streamed learners of paper 004's drinks (``cbmc evaluate --learner phmm``)."""
+"""Streamed learners: paper 004's drinks (``cbmc evaluate --learner phmm``), paper 000's
+single pours (``--learner lstm``) and its constant-velocity baselines."""
+
+
+STREAMED_CAMPAIGNS = ("phmm", "hmm-gmr", "lstm")
+"""Streamed learners with an evaluation campaign (``cbmc evaluate --learner``)."""
 
 
 def learner_class(name: str) -> type:

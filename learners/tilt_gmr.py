@@ -30,23 +30,11 @@ Online, in each phase that streams parameters on its ``channel`` (the drinks of
 ``motionframes/pour-drinks.yaml``): the first ``theta_window_s`` hold the cup upright and
 read theta, then every update advances the HMM's forward variable with the filtered
 features (``cbmc.learners.phmm.StreamedGMR``) and regresses omega. The commanded tilt alpha
-is omega integrated; it becomes bounds that pass through the QP:
-
-- the tilt rows (``cup-top-behind-bottom``, ``cup-top-above-bottom``: the cup's axis times
-  its height h) = h (sin alpha, cos alpha) +- ``tolerance_m``;
-- the lip rows (``cup-bottom-behind-glass``, ``cup-bottom-left-glass``): the cup's bottom
-  placed so that its lip, the rim's lowest point, stays ``lip_short_m`` short of the
-  glass's centre along the direction the cup leans, as the demonstrators held it
-  (``cbmc.robots.demonstrator``). From the cup's measured axis a (kinematics): u = the
-  direction of a_xy + (sin 10 deg, 0) (a cup near upright: toward the glass, the frame's
-  tilt direction), bottom - glass = -(lip_short_m + r cos alpha) u - h a_xy. (Near its
-  joint limits the arm cannot keep the axis in the x-z plane: measured on paper 002's cup,
-  it leaned 15 degrees sideways, and a lip row that assumed the x-z plane spilled 26 ml
-  beside the glass.)
-- the rotational velocity limits: +-(|omega| + ``rate_margin_rad_s``);
-- the phase's wait: long while the drink runs; short once the forward variable has reached
-  the tilt back (the state of the most negative mean command) or a later one (weight >=
-  ``done_weight``) and alpha is back upright, so the phase ends.
+is omega integrated; it becomes bounds that pass through the QP (the tilt rows, the lip
+rows, the rotational velocity limits: ``cbmc.learners.tilt_stream.TiltStream``) and the
+phase's wait: long while the drink runs; short once the forward variable has reached the
+tilt back (the state of the most negative mean command) or a later one (weight >=
+``done_weight``) and alpha is back upright, so the phase ends.
 
 The container's height and lip radius come with the context (``cup_height_m``,
 ``lip_radius_m``: the robot knows what it holds). Plain numpy.
@@ -63,17 +51,11 @@ import numpy as np
 from cbmc.learners.base import Sensors, StreamedValue, sensor
 from cbmc.learners.phmm import PHMM, StreamedGMR
 from cbmc.learners.sequence_set import Pour
+from cbmc.learners.tilt_stream import TiltStream
 
 FT_CHANNELS = ("fx_n", "fy_n", "fz_n", "tx_nm", "ty_nm", "tz_nm")
 COMMAND = "angular_velocity_rad_s"
-MAX_TILT_RAD = math.radians(150.0)
-TILT_ROWS = ("cup-top-behind-bottom", "cup-top-above-bottom")
-LIP_ROWS = ("cup-bottom-behind-glass", "cup-bottom-left-glass")
 ONSET_RAD_S = 0.05  # a pour's encoding starts where its tilt rate first exceeds this
-HOLD_WAIT_S = 3600.0  # the wait while a drink runs: the phase cannot end by converging
-LEAN_PRIOR = (math.sin(math.radians(10.0)), 0.0)
-"""Added to the axis's horizontal part before it gives the lean's direction: the frame tilts
-toward +x; a cup within a few degrees of upright leans any way its servos let it."""
 
 
 FEATURES = ("force_n", "tilt_rad", "torque_nm")
@@ -222,18 +204,15 @@ class TiltRateGMR:
 
     def begin_phase(self, name: str, streamed: Mapping[str, str]) -> None:
         """A phase begins: it is a drink if it streams parameters on this channel."""
-        mine = {p for p, ch in streamed.items() if ch == self.channel}
-        self._phase = name if mine else None
-        rows = (*TILT_ROWS, *LIP_ROWS, "min-rot-velocity", "max-rot-velocity", "wait")
-        self._keys = tuple(f"{name}/{row}" if f"{name}/{row}" in mine else None for row in rows)
+        self._stream = TiltStream(
+            self._h, self._r, self.tolerance_m, self.rate_margin_rad_s, self.lip_short_m
+        )
+        self._phase = name if self._stream.begin(name, streamed, self.channel) else None
         self._feature_fns = [_SAMPLE_FEATURES[n] for n in self.features]
         self._filtered: list[float] | None = None
         self._keep = math.exp(-1.0 / (self.rate_hz * self.smoothing_s)) if self.smoothing_s else 0.0
         self._window: list[np.ndarray] = []
         self._gmr: StreamedGMR | None = None
-        self._alpha, self._omega = 0.0, 0.0
-        self._axis = [0.0, 0.0, 1.0]
-        self._done = False
         self.weights_ = np.zeros(0)
 
     def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
@@ -241,9 +220,7 @@ class TiltRateGMR:
             return {}
         raw = np.asarray(sensor(sensors, "wrist_ft"), dtype=float).tolist()
         rotation = np.asarray(sensor(sensors, "cup_rotation"), dtype=float)
-        axis = rotation[:, 2].tolist()
-        if math.isfinite(sum(axis)):
-            self._axis = axis
+        self._stream.observe_axis(rotation[:, 2].tolist())
         if not math.isfinite(sum(raw)):
             return {}  # a broken sample (NaN, inf): hold the last values
         if self._filtered is None:
@@ -256,17 +233,16 @@ class TiltRateGMR:
         if self._gmr is None:
             self._window.append(self._filtered)
             if len(self._window) < max(1, round(self.theta_window_s * self.rate_hz)):
-                return self._values()
+                return self._stream.values()
             self._start_regression()
         fx, fy, fz, tx, ty, _ = self._filtered
         f = np.array([fn(fx, fy, fz, tx, ty) for fn in self._feature_fns])
         h = self._gmr.weights(f)
-        self._omega = float(self._gmr.predict(f, h)[0])
-        self._alpha = min(max(self._alpha + self._omega / self.rate_hz, 0.0), MAX_TILT_RAD)
+        alpha = self._stream.advance(float(self._gmr.predict(f, h)[0]), 1.0 / self.rate_hz)
         self.weights_ = h
-        if h[self.back_state_ :].sum() >= self.done_weight and self._alpha <= self.done_tilt_rad:
-            self._done = True
-        return self._values()
+        if h[self.back_state_ :].sum() >= self.done_weight and alpha <= self.done_tilt_rad:
+            self._stream.done = True
+        return self._stream.values()
 
     def _start_regression(self) -> None:
         window = np.array(self._window)
@@ -277,22 +253,3 @@ class TiltRateGMR:
         # the forward variable starts with the tilt, as the encoding of the pours does
         n = len(self.features)
         self._gmr = self.model_.regressor(theta, range(n), [n])
-
-    def _values(self) -> dict[str, StreamedValue]:
-        h, a, tol = self._h, self._alpha, self.tolerance_m
-        ax, ay, az = self._axis
-        tx, ty = ax + LEAN_PRIOR[0], ay + LEAN_PRIOR[1]  # nearly upright: toward the glass
-        norm = math.hypot(tx, ty)
-        reach = self.lip_short_m + self._r * min(max(az, -1.0), 1.0)
-        bx, by = -reach * tx / norm - h * ax, -reach * ty / norm - h * ay
-        cap = abs(self._omega) + self.rate_margin_rad_s
-        values: tuple[StreamedValue, ...] = (
-            (h * math.sin(a) - tol, h * math.sin(a) + tol),
-            (h * math.cos(a) - tol, h * math.cos(a) + tol),
-            (bx - tol, bx + tol),
-            (by - tol, by + tol),
-            -cap,
-            cap,
-            0.2 if self._done else HOLD_WAIT_S,
-        )
-        return {k: v for k, v in zip(self._keys, values, strict=True) if k is not None}

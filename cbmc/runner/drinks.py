@@ -12,7 +12,7 @@ the episode's end, after the settling), and what the scale read just before.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -103,12 +103,17 @@ class DrinksResult:
 
 
 def learner_context(config: SceneConfig) -> dict[str, float]:
-    """What a drinks learner is told of the held container [m] and the fill [ml]."""
+    """What a pouring learner is told of the held container [m], the fill [ml] and the
+    liquid [kg/m^3] (the robot knows what it holds): its height, lip radius, body curvature
+    kappa = 2 / d (paper 000's h and kappa), the volume in it (paper 000's v_initial) and
+    the liquid's density (the scale reads kg)."""
     cup = config.cup
     return {
         "cup_height_m": cup.height_m,
         "lip_radius_m": cup.lip_radius_m,
+        "kappa_1_m": 2.0 / cup.diameter_m,
         "volume_ml": config.fill * cup.capacity_m3 * 1e6,
+        "density_kg_m3": config.liquid_spec.density_kg_m3,
     }
 
 
@@ -119,17 +124,19 @@ def run_drinks(
     max_time_s: float = 150.0,
     settle_s: float = 1.5,
     context: Mapping[str, float] | None = None,
+    watchers: Callable[[Any], Sequence[Any]] | None = None,
 ) -> DrinksResult:
     """Run the bound drinks ``frame`` in the glass scene ``config`` with the streamed
-    ``learner`` (``reset`` with ``learner_context(config)`` unless ``context`` is given)."""
+    ``learner`` (``reset`` with ``learner_context(config)`` unless ``context`` is given).
+    ``watchers(plant)``: more monitors beside the glass server (a practice's recorder)."""
     if config.kind != "glass":
         raise ValueError(f"drinks are poured into the glass scene, not {config.kind!r}")
     learner.reset(dict(context) if context is not None else learner_context(config))
     made: list[GlassServer] = []
 
-    def monitors(plant: Any) -> list[GlassServer]:
+    def monitors(plant: Any) -> list[Any]:
         made.append(GlassServer(plant))
-        return made
+        return [made[0], *(watchers(plant) if watchers is not None else ())]
 
     result = run_episode(
         frame,

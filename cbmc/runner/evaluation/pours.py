@@ -1,0 +1,361 @@
+"""``cbmc evaluate --learner lstm``: paper 000's experiments as one resumable campaign of
+single pours into the glass (``cbmc.runner.pour_trial``, ``cbmc.runner.practice``).
+
+1. M0: the peephole LSTM trained on the single pours of the shipped sequence data set
+   (``data/sequences.h5``, the 9 training containers), relabelled (what was poured is the
+   goal: ``cbmc.learners.lstm_training``), kept as ``learners/m0.npz`` with its training
+   curve (``learners/m0-training.json``).
+2. Table I: ``pours`` pours with M0 per container of ``SIMILAR`` (paper 002's cup, which
+   was trained on, as the paper's Red Cup, and the five similar containers).
+3. Table II: the constant-velocity baselines (omega_1 20 / -30 deg/s, omega_2 5 / -7.5
+   deg/s) on ``BASELINE_CONTAINERS`` (paper 002's cup and the similar bubble cup, as the
+   paper's Red Cup and Bubble Cup), on the same contexts as M0's.
+4. Table III: M0 on the ``NOVEL`` containers; then batch GiP in each (``practice`` pours,
+   one fine-tuning) and the fine-tuned model on the same contexts as M0's.
+5. Table IV: gradual GiP in the wine bottle (rounds of ``round_pours`` practices, at most
+   ``rounds`` fine-tunings, until the round's scale error is under 5 ml).
+
+Every pour's account comes from the particles (the learner sees the scale); a pour counts
+only if the skill ended its phase (converged, not timed out) and the episode ran cleanly.
+Contexts: fill 40-85 %, goal 10-70 % of it (``draw_pour_context``), the same per container
+and pour index for every model. ``summary.json`` has the headline; ``tables.md`` tables
+I-IV beside the paper's.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cbmc.errors import CbmcError
+from cbmc.runner.evaluation.campaign import campaign_lock, keep_settings
+from cbmc.runner.pour_trial import default_frame, draw_pour_context
+from cbmc.runner.practice import (
+    PourSpec,
+    gip_batch,
+    gip_gradual,
+    run_series,
+    sha256,
+    write_json,
+)
+
+SIMILAR = (
+    "paper002-cup",
+    "similar-cup",
+    "similar-tumbler",
+    "similar-mug",
+    "similar-tapered-cup",
+    "similar-bubble-cup",
+)
+NOVEL = ("wine-bottle", "narrow-neck-bottle", "measuring-cup")
+BASELINES = ("constant-velocity", "constant-velocity-slow")
+BASELINE_CONTAINERS = ("paper002-cup", "similar-bubble-cup")
+GRADUAL_CONTAINER = "wine-bottle"
+EVAL_STREAM = 0x0E7A  # evaluation contexts apart from the practices' and demonstrations'
+M0_LEARNING_RATE = 3e-3
+"""M0's learning rate: the paper trains 2000 epochs at 1e-3; this machine affords about 150
+(6 min on 2 cores), so they run at 3e-3 with clipped gradients (the epoch of least
+validation loss is kept)."""
+PAPER = {
+    "table1": {
+        "Red Cup": (4.78, 3.56),
+        "Water Bottle": (4.12, 4.29),
+        "Bubble Cup": (6.77, 5.76),
+        "Glass": (7.32, 8.24),
+        "Tall Bottle": (12.35, 8.88),
+        "Measuring Cup": (13.13, 8.04),
+    },
+    "table2": {
+        "Red Cup omega_1": (33.50, 7.76),
+        "Red Cup omega_2": (4.50, 1.87),
+        "Bubble Cup omega_1": (56.25, 5.85),
+        "Bubble Cup omega_2": (22.25, 4.29),
+    },
+    "table3": {"Wine Bottle": 51.22, "Blue Bottle": 55.85, "Measuring Cup": 13.13},
+    "after_gip": {"Wine Bottle": 15.78, "Blue Bottle": 14.35, "Measuring Cup": 8.38},
+}
+"""Paper 000's numbers (Tables I-IV, Sec. IV) [ml]: mean and SD of |error| where given."""
+
+
+def train_m0(out: Path, epochs: int, seed: int, sequences: str | Path | None = None) -> Path:
+    """M0 from the single pours of the sequence data set, written to ``out`` (and its
+    training curve beside it). Needs torch."""
+    from dataclasses import replace
+
+    from cbmc.learners.lstm import save_weights
+    from cbmc.learners.lstm_training import TrainingSettings, pour_arrays, train
+    from cbmc.learners.sequence_set import read_sequence_set
+
+    if sequences is None:
+        from cbmc.data import sequence_set
+
+        sequences = sequence_set()
+    data = read_sequence_set(sequences)
+    pours = [p for p in data.pours if p.attrs.get("style") == "paper000"]
+    settings = TrainingSettings(epochs=epochs, learning_rate=M0_LEARNING_RATE, seed=seed)
+    started = time.perf_counter()
+    weights, report = train([pour_arrays(p) for p in pours], settings)
+    provenance = {
+        "model": "M0",
+        "data": str(sequences),
+        "data_sha256": sha256(sequences),
+        "pours": len(pours),
+        "relabelled": True,
+        **{k: v for k, v in report.items() if k != "history"},
+        "training_wall_time_s": round(time.perf_counter() - started, 1),
+    }
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_weights(replace(weights, provenance=provenance), out)
+    write_json(
+        out.with_name(out.stem + "-training.json"), {**provenance, "history": report["history"]}
+    )
+    return out
+
+
+def pour_specs(
+    name: str, learner: str, containers: Sequence[str], pours: int, seed: int, weights: str | None
+) -> list[PourSpec]:
+    """``pours`` evaluation pours per container (the same contexts for every model)."""
+    frame = str(default_frame())
+    return [
+        PourSpec(
+            f"{name}_{c}_{i:03d}",
+            learner,
+            draw_pour_context(c, seed, i, EVAL_STREAM),
+            weights,
+            frame,
+        )
+        for c in containers
+        for i in range(pours)
+    ]
+
+
+def pour_stats(lines: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Mean and SD of |error| over the pours that count, and what failed or spilled."""
+    counted = [line for line in lines if line["ok"]]
+    errors = np.array([line["error_ml"] for line in counted], dtype=float)
+    spilled = np.array([line["spilled_ml"] for line in counted], dtype=float)
+
+    def r(v: float) -> float:
+        return round(float(v), 2)
+
+    out: dict[str, Any] = {"pours": len(counted), "failed_pours": len(lines) - len(counted)}
+    if errors.size:
+        out.update(
+            mean_abs_error_ml=r(np.mean(np.abs(errors))),
+            sd_abs_error_ml=r(np.std(np.abs(errors), ddof=1)) if errors.size > 1 else 0.0,
+            mean_error_ml=r(np.mean(errors)),
+            spilled_pours=int(np.sum(spilled > 0.0)),
+            mean_spilled_ml=r(np.mean(spilled)),
+            mean_abs_scale_minus_poured_ml=r(
+                np.mean([abs(line["scale_ml"] - line["poured_ml"]) for line in counted])
+            ),
+        )
+    return out
+
+
+def by_container(lines: Sequence[dict[str, Any]], prefix: str) -> dict[str, Any]:
+    mine = [line for line in lines if line["name"].startswith(prefix + "_")]
+    return {
+        c: pour_stats([x for x in mine if x["container"] == c])
+        for c in sorted({x["container"] for x in mine})
+    }
+
+
+def _mean_over(block: dict[str, Any], containers: Sequence[str]) -> float | None:
+    values = [
+        block[c]["mean_abs_error_ml"] for c in containers if "mean_abs_error_ml" in block.get(c, {})
+    ]
+    return round(float(np.mean(values)), 2) if len(values) == len(containers) else None
+
+
+def tables_markdown(summary: dict[str, Any]) -> str:
+    """Tables I-IV beside the paper's."""
+
+    def row(label: str, s: dict[str, Any], paper: str) -> str:
+        return (
+            f"| {label} | {s.get('pours', 0)} | {s.get('failed_pours', 0)} | "
+            f"{s.get('mean_abs_error_ml', '-')} | {s.get('sd_abs_error_ml', '-')} | "
+            f"{s.get('mean_error_ml', '-')} | {s.get('spilled_pours', '-')} | "
+            f"{s.get('mean_spilled_ml', '-')} | {paper} |"
+        )
+
+    head = (
+        "| container | pours | failed | mean abs error [ml] | SD [ml] | mean error [ml] | "
+        "spilled pours | mean spilled [ml] | paper 000 |\n|---|---|---|---|---|---|---|---|---|"
+    )
+    t1 = PAPER["table1"]
+    out = ["## Table I: M0 on paper 002's cup (trained on) and the similar containers", "", head]
+    for c, s in summary["table1"].items():
+        paper = f"{t1['Red Cup'][0]} ({t1['Red Cup'][1]}) Red Cup" if c == "paper002-cup" else "-"
+        out.append(row(c, s, paper))
+    out += [
+        "",
+        "Paper 000's Table I (other containers): "
+        + ", ".join(f"{k} {m} ({sd})" for k, (m, sd) in t1.items() if k != "Red Cup")
+        + " ml.",
+        "",
+    ]
+    out += [
+        "## Table II: constant-velocity baselines",
+        "",
+        head.replace("container", "baseline, container", 1),
+    ]
+    for key, s in summary["table2"].items():
+        out.append(row(key, s, "-"))
+    out += [
+        "",
+        "Paper 000's Table II: "
+        + ", ".join(f"{k} {m} ({sd})" for k, (m, sd) in PAPER["table2"].items())
+        + " ml.",
+        "",
+    ]
+    out += [
+        "## Table III: novel containers, M0 and after batch GiP",
+        "",
+        head.replace("container", "model, container", 1),
+    ]
+    for c in summary["table3"]["before"]:
+        out.append(row(f"M0, {c}", summary["table3"]["before"][c], "-"))
+        if c in summary["table3"]["after"]:
+            out.append(row(f"after GiP, {c}", summary["table3"]["after"][c], "-"))
+    out += [
+        "",
+        "Paper 000: before GiP "
+        + ", ".join(f"{k} {v}" for k, v in PAPER["table3"].items())
+        + " ml; after batch GiP "
+        + ", ".join(f"{k} {v}" for k, v in PAPER["after_gip"].items())
+        + " ml.",
+        "",
+    ]
+    out += [
+        "## Table IV: gradual GiP in the wine bottle",
+        "",
+        "| round | model | practice pours | mean abs scale error [ml] | "
+        "mean abs error (particles) [ml] |",
+        "|---|---|---|---|---|",
+    ]
+    for r in summary.get("table4", {}).get("rounds", []):
+        out.append(
+            f"| {r['round']} | {Path(r['model']).name} | {r['practice_pours']} | "
+            f"{r['scale_error_ml']} | {r.get('mean_abs_error_ml', '-')} |"
+        )
+    return "\n".join(out) + "\n"
+
+
+def evaluate_lstm(
+    out: str | Path,
+    pours: int = 15,
+    practice: int = 24,
+    round_pours: int = 10,
+    rounds: int = 3,
+    epochs: int = 150,
+    workers: int = 1,
+    seed: int = 1,
+    progress: bool = True,
+    weights: str | Path | None = None,
+) -> dict[str, Any]:
+    """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``."""
+    if min(pours, practice, round_pours, epochs, workers) < 1 or rounds < 0:
+        raise CbmcError(
+            "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1"
+        )
+    out = Path(out)
+    settings = {
+        "learner": "lstm",
+        "pours": pours,
+        "practice": practice,
+        "round_pours": round_pours,
+        "rounds": rounds,
+        "epochs": epochs,
+        "seed": seed,
+        "weights": None if weights is None else str(weights),
+    }
+    started = time.perf_counter()
+    with campaign_lock(out):
+        keep_settings(out, settings)
+        m0 = out / "learners" / "m0.npz"
+        if weights is not None:
+            m0 = Path(weights)
+        elif not m0.exists():
+            train_m0(m0, epochs, seed)
+        ledger = out / "episodes.jsonl"
+        specs = pour_specs("m0", "lstm", (*SIMILAR, *NOVEL), pours, seed, str(m0))
+        for b in BASELINES:
+            specs += pour_specs(b, b, BASELINE_CONTAINERS, pours, seed, None)
+        lines = run_series(specs, ledger, workers, progress)
+        gip = {}
+        for c in NOVEL:
+            gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress)
+            specs += pour_specs(f"gip-{c}", "lstm", (c,), pours, seed, gip[c]["model"])
+        lines = run_series(specs, ledger, workers, progress)
+        gradual = gip_gradual(
+            m0,
+            GRADUAL_CONTAINER,
+            round_pours,
+            out / "gip-gradual",
+            5.0,
+            rounds,
+            seed,
+            workers,
+            progress,
+        )
+        for r in gradual["rounds"]:
+            from cbmc.runner.evaluation.campaign import read_ledger
+
+            done = read_ledger(out / "gip-gradual" / f"round-{r['round']}" / "practice.jsonl")
+            r.update(pour_stats(list(done.values())))
+        m0_lines = by_container(lines, "m0")
+        table2 = {}
+        for b in BASELINES:
+            for c, s in by_container(lines, b).items():
+                table2[f"{b}, {c}"] = s
+        after = {c: by_container(lines, f"gip-{c}").get(c, {}) for c in NOVEL}
+        summary = {
+            "made_by": (
+                f"cbmc evaluate --learner lstm --episodes {pours} --practice {practice} --out {out}"
+            ),
+            "settings": settings,
+            "model": str(m0),
+            "pours_done": len(lines),
+            "pours_failed_to_run": len(specs) - len(lines),
+            "run_wall_time_s": round(time.perf_counter() - started, 1),
+            "pours_wall_time_s": round(sum(line["wall_time_s"] for line in lines), 1),
+            "table1": {c: m0_lines.get(c, {}) for c in SIMILAR},
+            "table2": table2,
+            "table3": {"before": {c: m0_lines.get(c, {}) for c in NOVEL}, "after": after},
+            "gip_batch": gip,
+            "table4": gradual,
+            "paper": PAPER,
+        }
+        cv = [
+            table2.get(f"{b}, {c}", {}).get("mean_abs_error_ml")
+            for b in BASELINES
+            for c in BASELINE_CONTAINERS
+        ]
+        summary["headline"] = {
+            "similar_mean_abs_error_ml": _mean_over(summary["table1"], SIMILAR[1:]),
+            "novel_before_gip_mean_abs_error_ml": _mean_over(summary["table3"]["before"], NOVEL),
+            "novel_after_gip_mean_abs_error_ml": _mean_over(after, NOVEL),
+            "constant_velocity_mean_abs_error_ml": round(float(np.mean(cv)), 2)
+            if None not in cv
+            else None,
+            "trained_container_mean_abs_error_ml": summary["table1"]["paper002-cup"].get(
+                "mean_abs_error_ml"
+            ),
+        }
+        write_json(out / "summary.json", summary)
+        from cbmc.learners.base import atomic_path
+
+        with atomic_path(out / "tables.md") as tmp:
+            tmp.write_text(tables_markdown(summary), encoding="utf-8")
+        return summary
+
+
+def summary_line(summary: dict[str, Any]) -> str:
+    return json.dumps(summary["headline"])

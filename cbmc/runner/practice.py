@@ -1,0 +1,311 @@
+"""Series of single pours (resumable) and paper 000's generalization in practice (GiP).
+
+``run_series`` runs ``PourSpec``s (``cbmc.runner.pour_trial.run_pour``) in worker processes
+and appends one JSON line per finished pour to a ledger; a run that is killed resumes where
+it stopped (the ledger's helpers of ``cbmc.runner.evaluation.campaign``). A spec with a
+``record`` path also keeps the pour's recording there (a one-pour sequence data set).
+
+GiP (Sec. III-B, Algorithm 1): the robot practises in the new container with model M, the
+practice recordings are relabelled (v_desired := what the scale read at the end:
+``cbmc.learners.lstm_training.pour_arrays``) and M is fine-tuned on them (learning rate
+1e-4, epochs = 10 x the number of practice pours, as the paper). ``gip_batch``: one round
+of ``pours`` practices, one fine-tuning. ``gip_gradual``: rounds of ``pours`` practices;
+each round's mean |error| (the scale's reading against the goal: what the robot can weigh)
+verifies the model that poured it; below ``satisfactory_ml`` it stops, otherwise the round's
+pours join the data and the model is fine-tuned again, at most ``rounds`` times. Every
+fine-tuned model is a new weights file whose provenance names its base model (path and
+SHA-256), the practice pours and the settings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+import traceback
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cbmc.errors import CbmcError
+from cbmc.runner.evaluation.campaign import (
+    append_line,
+    drop_cut_line,
+    execute,
+    print_progress,
+    read_ledger,
+)
+from cbmc.runner.pour_trial import PourContext, default_frame, draw_pour_context, run_pour
+
+PRACTICE_STREAM = 0x61E0  # practice contexts apart from the evaluation's
+FINE_TUNE_LEARNING_RATE = 1e-4  # paper 000, Sec. III-B
+EPOCHS_PER_POUR = 10  # "epochs equivalent to 10 times the number of available samples"
+
+
+@dataclass(frozen=True)
+class PourSpec:
+    """One pour of a series; everything a worker needs, picklable. ``learner``: a
+    registered streamed skill (``lstm`` runs ``weights``); ``record``: where to keep the
+    recording (None: not kept)."""
+
+    name: str
+    learner: str
+    context: PourContext
+    weights: str | None = None
+    frame_path: str = ""
+    record: str | None = None
+
+
+_LOADED: dict[tuple[str, str | None], Any] = {}
+
+
+def make_skill(learner: str, weights: str | None) -> Any:
+    """The streamed skill ``learner`` (``lstm``: from the weights file)."""
+    key = (learner, weights)
+    if key not in _LOADED:
+        if learner == "lstm":
+            from cbmc.learners.lstm_skill import PouringLSTM
+
+            if weights is None:
+                raise CbmcError("the lstm skill needs a weights file")
+            _LOADED[key] = PouringLSTM.from_weights(weights)
+        else:
+            from cbmc.learners.registry import learner_class
+
+            _LOADED[key] = learner_class(learner)().fit([])
+    return _LOADED[key]
+
+
+def run_pour_spec(spec: PourSpec) -> dict[str, Any]:
+    """One pour; {"name", "line"} or {"name", "error": traceback} (never raises)."""
+    try:
+        from cbmc.learners.sequence_set import write_sequence_set
+        from cbmc.motion_frame import load_motion_frame
+
+        frame = load_motion_frame(spec.frame_path or default_frame()).bind({}, use_defaults=True)
+        result, pour = run_pour(
+            frame, spec.context, make_skill(spec.learner, spec.weights), spec.name
+        )
+        drink = pour.attrs
+        line = {
+            "name": spec.name,
+            "learner": spec.learner,
+            "weights": spec.weights,
+            "container": spec.context.container,
+            "fill": spec.context.fill,
+            "v_initial_ml": drink["v_initial_ml"],
+            "v_desired_ml": spec.context.v_desired_ml,
+            "cup_start_xy_m": list(spec.context.cup_xy),
+            "poured_ml": drink["poured_ml"],
+            "spilled_ml": drink["spilled_ml"],
+            "scale_ml": drink["scale_ml"],
+            "ended_by": drink["ended_by"],
+            "error_ml": drink["poured_ml"] - spec.context.v_desired_ml,
+            "ok": result.episode.ok and drink["ended_by"] == "converged",
+            "episode_ok": result.episode.ok,
+            "wall_time_s": result.episode.wall_time_s,
+            "record": spec.record,
+        }
+        if spec.record is not None:
+            Path(spec.record).parent.mkdir(parents=True, exist_ok=True)
+            write_sequence_set(spec.record, [pour], {"rate_hz": 60.0, "made_by": "cbmc practice"})
+        return {"name": spec.name, "line": line}
+    except Exception:  # one broken pour must not take the series with it
+        return {"name": spec.name, "error": traceback.format_exc()}
+
+
+def run_series(
+    specs: Sequence[PourSpec],
+    ledger: Path,
+    workers: int = 1,
+    progress: bool = True,
+    executor: str = "process",
+) -> list[dict[str, Any]]:
+    """Run the specs not yet in ``ledger`` (a JSON-lines file; failures go to
+    ``<ledger>.errors.jsonl``); returns the ledger's lines of ``specs``, in their order."""
+    errors = ledger.with_name(ledger.stem + ".errors.jsonl")
+    ledger.parent.mkdir(parents=True, exist_ok=True)
+    for path in (ledger, errors):
+        if drop_cut_line(path):
+            print(f"cbmc: {path}: dropped a last line cut short by a kill", file=sys.stderr)
+    done = read_ledger(ledger)
+    todo = [s for s in specs if s.name not in done]
+    started = time.perf_counter()
+    show = print_progress(started) if progress and todo else None
+    for count, result in enumerate(execute(todo, workers, executor, run_pour_spec), 1):
+        if "error" in result:
+            append_line(errors, result)
+        else:
+            append_line(ledger, result["line"])
+        if show is not None:
+            show(count, len(todo), {**result, "line": {"condition": result["name"]}})
+    done = read_ledger(ledger)
+    return [done[s.name] for s in specs if s.name in done]
+
+
+def practice_specs(
+    container: str, pours: int, weights: str, out: Path, seed: int, first: int = 0
+) -> list[PourSpec]:
+    """Practice pours ``first`` .. ``first + pours - 1`` in ``container`` with the model
+    ``weights``, each recorded under ``out/recordings/``."""
+    specs = []
+    for index in range(first, first + pours):
+        context = draw_pour_context(container, seed, index, PRACTICE_STREAM)
+        name = f"practice_{container}_{index:04d}"
+        specs.append(
+            PourSpec(
+                name,
+                "lstm",
+                context,
+                weights,
+                str(default_frame()),
+                str(out / "recordings" / f"{name}.h5"),
+            )
+        )
+    return specs
+
+
+def recordings(lines: Sequence[dict[str, Any]]) -> list[Any]:
+    """The recorded pours of finished practice lines (one-pour sequence data sets)."""
+    from cbmc.learners.sequence_set import read_sequence_set
+
+    return [read_sequence_set(line["record"]).pours[0] for line in lines if line.get("record")]
+
+
+def sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def fine_tune(
+    base: str | Path,
+    pours: Sequence[Any],
+    out: Path,
+    provenance: dict[str, Any],
+    learning_rate: float = FINE_TUNE_LEARNING_RATE,
+    epochs: int | None = None,
+    seed: int = 0,
+) -> Path:
+    """Fine-tune the model in ``base`` on the relabelled ``pours``; write it to ``out``
+    (with its provenance) and return ``out``. Needs torch (the ``lstm`` extra)."""
+    from cbmc.learners.lstm import load_weights, save_weights
+    from cbmc.learners.lstm_training import TrainingSettings, pour_arrays, train
+
+    if not pours:
+        raise CbmcError("fine-tuning needs at least one recorded practice pour")
+    weights = load_weights(base)
+    epochs = epochs if epochs is not None else EPOCHS_PER_POUR * len(pours)
+    settings = TrainingSettings(epochs=epochs, learning_rate=learning_rate, seed=seed)
+    arrays = [pour_arrays(p, relabel=True) for p in pours]
+    tuned, report = train(arrays, settings, start=weights, validation=[])
+    tuned = replace(
+        tuned,
+        provenance={
+            **provenance,
+            "base_model": str(base),
+            "base_sha256": sha256(base),
+            "base_provenance": weights.provenance,
+            "practice_pours": [p.name for p in pours],
+            "fine_tuning": {
+                "epochs": epochs,
+                "learning_rate": learning_rate,
+                "final_train_mse_std": report["train_mse_std_last"],
+            },
+        },
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_weights(tuned, out)
+    return out
+
+
+def series_error_ml(lines: Sequence[dict[str, Any]]) -> float:
+    """What the robot can measure of a round: mean |scale reading - goal| [ml]."""
+    return float(np.mean([abs(line["scale_ml"] - line["v_desired_ml"]) for line in lines]))
+
+
+def gip_batch(
+    base: str | Path,
+    container: str,
+    pours: int,
+    out: Path,
+    seed: int = 0,
+    workers: int = 1,
+    progress: bool = True,
+    epochs: int | None = None,
+) -> dict[str, Any]:
+    """Batch GiP: ``pours`` practices with ``base``, one fine-tuning on all of them."""
+    out = Path(out)
+    specs = practice_specs(container, pours, str(base), out, seed)
+    lines = run_series(specs, out / "practice.jsonl", workers, progress)
+    model = out / "model.npz"
+    if not model.exists():
+        fine_tune(
+            base,
+            recordings(lines),
+            model,
+            {"gip": "batch", "container": container, "seed": seed},
+            epochs=epochs,
+            seed=seed,
+        )
+    return {
+        "mode": "batch",
+        "container": container,
+        "model": str(model),
+        "practice_pours": len(lines),
+        "practice_failed": len(specs) - len(lines),
+        "practice_scale_error_ml": round(series_error_ml(lines), 2) if lines else None,
+    }
+
+
+def gip_gradual(
+    base: str | Path,
+    container: str,
+    pours: int,
+    out: Path,
+    satisfactory_ml: float = 5.0,
+    rounds: int = 3,
+    seed: int = 0,
+    workers: int = 1,
+    progress: bool = True,
+    epochs: int | None = None,
+) -> dict[str, Any]:
+    """Algorithm 1 (gradual fine-tuning), see the module; returns each round's error."""
+    out = Path(out)
+    model, data, history = str(base), [], []
+    for k in range(rounds + 1):
+        specs = practice_specs(container, pours, model, out / f"round-{k}", seed, first=k * pours)
+        lines = run_series(specs, out / f"round-{k}" / "practice.jsonl", workers, progress)
+        error = series_error_ml(lines) if lines else float("inf")
+        history.append(
+            {
+                "round": k,
+                "model": model,
+                "practice_pours": len(lines),
+                "scale_error_ml": round(error, 2),
+            }
+        )
+        if error < satisfactory_ml or k == rounds:
+            break
+        data.extend(recordings(lines))
+        tuned = out / f"model-{k + 1}.npz"
+        if not tuned.exists():
+            fine_tune(
+                model,
+                data,
+                tuned,
+                {"gip": "gradual", "round": k + 1, "container": container, "seed": seed},
+                epochs=epochs,
+                seed=seed,
+            )
+        model = str(tuned)
+    return {"mode": "gradual", "container": container, "model": model, "rounds": history}
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    from cbmc.learners.base import atomic_path
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=1), encoding="utf-8")

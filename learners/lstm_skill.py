@@ -1,0 +1,68 @@
+"""Paper 000's pouring skill as a streamed learner: the peephole LSTM's tilt rate from the
+tilt and the scale (``cbmc evaluate --learner lstm``, ``cbmc practice``).
+
+At the model's 60 Hz the loop calls ``update``; ``ScaleTiltSkill`` reads theta_t (the
+cup's measured tilt) and v_t (the scale, tared at the pour's start), this class steps the
+network (``cbmc.learners.lstm.PeepholeCell``, numpy, no torch) on x_t = [theta_t, v_t, h,
+kappa, v_initial, v_desired] (eq. 9: h, kappa, v_initial from the context of the held
+container, v_desired the goal) and its omega_t becomes the tilt's bounds in the QP (held
+between updates by the loop). ``fit`` trains in torch (``cbmc.learners.lstm_training``:
+the ``lstm`` extra); ``from_weights`` runs a weights file without it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from cbmc.learners.lstm import PeepholeCell, PeepholeWeights, load_weights
+from cbmc.learners.scale_skill import ScaleTiltSkill
+from cbmc.learners.sequence_set import Pour
+
+
+class PouringLSTM(ScaleTiltSkill):
+    """The peephole LSTM pouring skill (see the module); ``training``: keyword arguments of
+    ``cbmc.learners.lstm_training.TrainingSettings`` for ``fit``."""
+
+    def __init__(self, relabel: bool = True, training: dict[str, Any] | None = None, **skill: Any):
+        super().__init__(**skill)
+        self.relabel = relabel
+        self.training = dict(training or {})
+
+    @classmethod
+    def from_weights(cls, path: str | Path, **skill: Any) -> PouringLSTM:
+        """The skill running the weights in ``path`` (``cbmc.learners.lstm.save_weights``)."""
+        learner = cls(**skill)
+        learner.weights_ = load_weights(path)
+        return learner
+
+    def fit(self, sequences: Sequence[Pour]) -> PouringLSTM:
+        """Train from scratch on the pours (torch needed)."""
+        from cbmc.learners.lstm_training import TrainingSettings, pour_arrays, train
+
+        arrays = [pour_arrays(p, self.relabel) for p in sequences]
+        self.weights_, self.report_ = train(arrays, TrainingSettings(**self.training))
+        return self
+
+    def begin_pour(self) -> None:
+        weights: PeepholeWeights = self.weights_
+        if getattr(self, "_cell_of", None) is not weights:
+            self._cell, self._cell_of = PeepholeCell(weights), weights
+        self._cell.reset()
+        c = self.context_
+        self._setting = [c["cup_height_m"], c["kappa_1_m"], c["volume_ml"], c["v_desired_ml"]]
+
+    def command(self, tilt_rad: float, volume_ml: float) -> float:
+        return self._cell.step([tilt_rad, volume_ml, *self._setting])
+
+    def fit_report(self) -> list[dict[str, Any]]:
+        report = getattr(self, "report_", {})
+        return [
+            {
+                "model": "peephole LSTM",
+                "hidden": self.weights_.hidden,
+                "provenance": self.weights_.provenance,
+                **{k: v for k, v in report.items() if k != "history"},
+            }
+        ]

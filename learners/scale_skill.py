@@ -1,0 +1,127 @@
+"""A streamed pouring skill that reads the container's tilt and the scale under the glass
+and commands the tilt rate: the frame of paper 000's LSTM, its constant-velocity baselines
+(Table II) and any skill of that kind.
+
+``ScaleTiltSkill`` owns what every such skill does around its rule: the context (the held
+container and what to pour), the phase it pours in (parameters streamed on ``channel``),
+reading the sensors at ``rate_hz`` (the tilt theta [rad] from the cup's measured axis, the
+volume in the glass v [ml] from the scale, tared when the phase begins, with the liquid's
+density), the bounds the command becomes (``cbmc.learners.tilt_stream.TiltStream``) and the
+pour's end: done once the commanded tilt has passed ``pour_tilt_rad`` and come back within
+``done_tilt_rad`` of upright (the phase's wait then ends it). A subclass gives the rule,
+``command(tilt_rad, volume_ml) -> omega`` [rad/s], and ``begin_pour()`` to reset its state.
+A broken sample (NaN) holds the last values. Plain floats.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from cbmc.learners.base import Sensors, StreamedValue, sensor
+from cbmc.learners.tilt_stream import TiltStream
+
+CONTEXT = (
+    "cup_height_m",
+    "lip_radius_m",
+    "kappa_1_m",
+    "volume_ml",
+    "v_desired_ml",
+    "density_kg_m3",
+)
+"""What a skill is told before an episode (``cbmc.runner.drinks.learner_context`` and the
+goal): the container's height [m], lip radius [m], curvature 2 / d [1/m], the volume in it
+and the volume wanted [ml], the liquid's density [kg/m^3]."""
+
+
+class ScaleTiltSkill:
+    """Base of the tilt-and-scale pouring skills (see the module)."""
+
+    rate_hz: float
+
+    def __init__(
+        self,
+        channel: str = "tilt",
+        rate_hz: float = 60.0,
+        tolerance_m: float = 0.002,
+        rate_margin_rad_s: float = 0.2,
+        lip_short_m: float = 0.025,
+        pour_tilt_rad: float = math.radians(10.0),
+        done_tilt_rad: float = math.radians(3.0),
+    ) -> None:
+        self.channel, self.rate_hz = channel, rate_hz
+        self.tolerance_m, self.rate_margin_rad_s, self.lip_short_m = (
+            tolerance_m,
+            rate_margin_rad_s,
+            lip_short_m,
+        )
+        self.pour_tilt_rad, self.done_tilt_rad = pour_tilt_rad, done_tilt_rad
+        self._phase: str | None = None
+
+    # -- what a subclass gives -----------------------------------------------------------
+    def begin_pour(self) -> None:
+        """A pour begins (the state of the rule back to its start)."""
+
+    def command(self, tilt_rad: float, volume_ml: float) -> float:
+        """The tilt rate [rad/s] for the measured tilt and the volume in the glass."""
+        raise NotImplementedError
+
+    # -- the streamed learner's protocol -------------------------------------------------
+    def reset(self, context: Mapping[str, float]) -> None:
+        """A new episode: the container and the goal (``CONTEXT``) from ``context``."""
+        missing = [k for k in CONTEXT if k not in context]
+        if missing:
+            raise ValueError(f"the context must give {', '.join(missing)}")
+        values = {k: float(context[k]) for k in CONTEXT}
+        bad = [k for k, v in values.items() if not math.isfinite(v) or v < 0.0]
+        if bad or values["density_kg_m3"] <= 0.0:
+            raise ValueError(f"the context's {', '.join(bad or ['density_kg_m3'])} must be >= 0")
+        self.context_ = values
+        self._phase = None
+
+    def begin_phase(self, name: str, streamed: Mapping[str, str]) -> None:
+        """A phase begins: the pour if it streams parameters on this channel."""
+        c = self.context_
+        self._stream = TiltStream(
+            c["cup_height_m"],
+            c["lip_radius_m"],
+            self.tolerance_m,
+            self.rate_margin_rad_s,
+            self.lip_short_m,
+        )
+        self._phase = name if self._stream.begin(name, streamed, self.channel) else None
+        self._tare_kg: float | None = None
+        self._tilted = False
+        self.log_: list[tuple[float, float, float]] = []  # (tilt, volume, omega) per update
+        self.begin_pour()
+
+    def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
+        if self._phase is None:
+            return {}
+        rotation = np.asarray(sensor(sensors, "cup_rotation"), dtype=float)
+        axis = rotation[:, 2].tolist()
+        scale = sensor(sensors, "scale_kg")
+        scale_kg = math.nan if scale is None else float(scale)
+        if not (math.isfinite(sum(axis)) and math.isfinite(scale_kg)):
+            return {}  # a broken sample: hold the last values
+        self._stream.observe_axis(axis)
+        if self._tare_kg is None:
+            self._tare_kg = scale_kg
+        tilt = math.acos(min(max(axis[2], -1.0), 1.0))
+        volume = (scale_kg - self._tare_kg) / self.context_["density_kg_m3"] * 1e6
+        omega = float(self.command(tilt, volume))
+        if not math.isfinite(omega):
+            omega = 0.0  # a rule that breaks holds the tilt
+        alpha = self._stream.advance(omega, 1.0 / self.rate_hz)
+        self.log_.append((tilt, volume, omega))
+        if alpha >= self.pour_tilt_rad:
+            self._tilted = True
+        if self._tilted and alpha <= self.done_tilt_rad:
+            self._stream.done = True
+        return self._stream.values()
+
+    def fit_report(self) -> list[dict[str, Any]]:
+        return [{"model": type(self).__name__}]

@@ -1,0 +1,102 @@
+"""A commanded tilt rate turned into the bounds a pouring phase streams (channel ``tilt``).
+
+The streamed pouring learners (paper 004's PHMM + GMR, ``cbmc.learners.tilt_gmr``; paper
+000's peephole LSTM and its constant-velocity baselines, ``cbmc.learners.lstm``) each give
+a tilt rate omega [rad/s] at their own rate. ``TiltStream`` is the one owner of what that
+becomes in the QP: the commanded tilt alpha is omega integrated (0 .. ``MAX_TILT_RAD``), and
+
+- the tilt rows (``cup-top-behind-bottom``, ``cup-top-above-bottom``: the cup's axis times
+  its height h) = h (sin alpha, cos alpha) +- ``tolerance_m``;
+- the lip rows (``cup-bottom-behind-glass``, ``cup-bottom-left-glass``): the cup's bottom
+  placed so that its lip, the rim's lowest point, stays ``lip_short_m`` short of the
+  glass's centre along the direction the cup leans, as the demonstrators held it
+  (``cbmc.robots.demonstrator``). From the cup's measured axis a (kinematics): u = the
+  direction of a_xy + (sin 10 deg, 0) (a cup near upright: toward the glass, the frame's
+  tilt direction), bottom - glass = -(lip_short_m + r cos alpha) u - h a_xy. (Near its
+  joint limits the arm cannot keep the axis in the x-z plane: measured on paper 002's cup,
+  it leaned 15 degrees sideways, and a lip row that assumed the x-z plane spilled 26 ml
+  beside the glass.)
+- the rotational velocity limits: +-(|omega| + ``rate_margin_rad_s``);
+- the phase's wait: ``HOLD_WAIT_S`` while the pour runs (the phase cannot end by
+  converging), 0.2 s once the learner says it is done, so the phase ends.
+
+Parameters the running phase does not stream are left out. Plain floats (the 60 Hz path).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+from cbmc.learners.base import StreamedValue
+
+MAX_TILT_RAD = math.radians(150.0)
+TILT_ROWS = ("cup-top-behind-bottom", "cup-top-above-bottom")
+LIP_ROWS = ("cup-bottom-behind-glass", "cup-bottom-left-glass")
+ROWS = (*TILT_ROWS, *LIP_ROWS, "min-rot-velocity", "max-rot-velocity", "wait")
+"""The parameters a pouring phase may stream, in the order ``values`` gives them."""
+HOLD_WAIT_S = 3600.0  # the wait while a pour runs: the phase cannot end by converging
+DONE_WAIT_S = 0.2  # the wait once the learner is done: the phase ends when the cup is still
+LEAN_PRIOR = (math.sin(math.radians(10.0)), 0.0)
+"""Added to the axis's horizontal part before it gives the lean's direction: the frame tilts
+toward +x; a cup within a few degrees of upright leans any way its servos let it."""
+
+
+class TiltStream:
+    """The commanded tilt of one pouring phase and the bounds it gives (see the module)."""
+
+    def __init__(
+        self,
+        height_m: float,
+        lip_radius_m: float,
+        tolerance_m: float = 0.002,
+        rate_margin_rad_s: float = 0.2,
+        lip_short_m: float = 0.025,
+    ) -> None:
+        self.height_m, self.lip_radius_m = height_m, lip_radius_m
+        self.tolerance_m, self.rate_margin_rad_s = tolerance_m, rate_margin_rad_s
+        self.lip_short_m = lip_short_m
+        self.keys: tuple[str | None, ...] = (None,) * len(ROWS)
+        self.alpha_rad, self.omega_rad_s = 0.0, 0.0
+        self.axis = [0.0, 0.0, 1.0]
+        self.done = False
+
+    def begin(self, name: str, streamed: Mapping[str, str], channel: str) -> bool:
+        """A phase begins: upright, nothing commanded yet. True if it streams parameters on
+        ``channel`` (a pouring phase); its parameters are then the ones ``values`` gives."""
+        mine = {p for p, ch in streamed.items() if ch == channel}
+        self.keys = tuple(f"{name}/{row}" if f"{name}/{row}" in mine else None for row in ROWS)
+        self.alpha_rad, self.omega_rad_s, self.done = 0.0, 0.0, False
+        self.axis = [0.0, 0.0, 1.0]
+        return bool(mine)
+
+    def observe_axis(self, axis: list[float]) -> None:
+        """The cup's measured axis (world, unit), kept unless a sample is broken."""
+        if math.isfinite(sum(axis)):
+            self.axis = axis
+
+    def advance(self, omega_rad_s: float, dt_s: float) -> float:
+        """Command ``omega_rad_s`` for ``dt_s``; returns the commanded tilt alpha [rad]."""
+        self.omega_rad_s = omega_rad_s
+        self.alpha_rad = min(max(self.alpha_rad + omega_rad_s * dt_s, 0.0), MAX_TILT_RAD)
+        return self.alpha_rad
+
+    def values(self) -> dict[str, StreamedValue]:
+        """The streamed parameters of the running phase for the present command."""
+        h, a, tol = self.height_m, self.alpha_rad, self.tolerance_m
+        ax, ay, az = self.axis
+        tx, ty = ax + LEAN_PRIOR[0], ay + LEAN_PRIOR[1]  # nearly upright: toward the glass
+        norm = math.hypot(tx, ty)
+        reach = self.lip_short_m + self.lip_radius_m * min(max(az, -1.0), 1.0)
+        bx, by = -reach * tx / norm - h * ax, -reach * ty / norm - h * ay
+        cap = abs(self.omega_rad_s) + self.rate_margin_rad_s
+        values: tuple[StreamedValue, ...] = (
+            (h * math.sin(a) - tol, h * math.sin(a) + tol),
+            (h * math.cos(a) - tol, h * math.cos(a) + tol),
+            (bx - tol, bx + tol),
+            (by - tol, by + tol),
+            -cap,
+            cap,
+            DONE_WAIT_S if self.done else HOLD_WAIT_S,
+        )
+        return {k: v for k, v in zip(self.keys, values, strict=True) if k is not None}
