@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import sys
-import time
 import traceback
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -32,13 +30,7 @@ from typing import Any
 import numpy as np
 
 from cbmc.errors import CbmcError
-from cbmc.runner.evaluation.campaign import (
-    append_line,
-    drop_cut_line,
-    execute,
-    print_progress,
-    read_ledger,
-)
+from cbmc.runner.evaluation.campaign import run_resumable
 from cbmc.runner.pour_trial import PourContext, default_frame, draw_pour_context, run_pour
 
 PRACTICE_STREAM = 0x61E0  # practice contexts apart from the evaluation's
@@ -129,21 +121,7 @@ def run_series(
     ``<ledger>.errors.jsonl``); returns the ledger's lines of ``specs``, in their order."""
     errors = ledger.with_name(ledger.stem + ".errors.jsonl")
     ledger.parent.mkdir(parents=True, exist_ok=True)
-    for path in (ledger, errors):
-        if drop_cut_line(path):
-            print(f"cbmc: {path}: dropped a last line cut short by a kill", file=sys.stderr)
-    done = read_ledger(ledger)
-    todo = [s for s in specs if s.name not in done]
-    started = time.perf_counter()
-    show = print_progress(started) if progress and todo else None
-    for count, result in enumerate(execute(todo, workers, executor, run_pour_spec), 1):
-        if "error" in result:
-            append_line(errors, result)
-        else:
-            append_line(ledger, result["line"])
-        if show is not None:
-            show(count, len(todo), {**result, "line": {"condition": result["name"]}})
-    done = read_ledger(ledger)
+    done = run_resumable(specs, ledger, errors, run_pour_spec, workers, executor, progress)
     return [done[s.name] for s in specs if s.name in done]
 
 

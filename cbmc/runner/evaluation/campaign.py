@@ -29,7 +29,7 @@ import os
 import sys
 import time
 import traceback
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -521,6 +521,34 @@ def execute_ray(
     finally:
         if started:
             ray.shutdown()
+
+
+def run_resumable(
+    specs: Sequence[Any],
+    ledger: Path,
+    errors: Path,
+    run: Callable[[Any], dict[str, Any]],
+    workers: int = 1,
+    executor: str = "process",
+    progress: bool = True,
+) -> dict[str, dict[str, Any]]:
+    """Run the specs (each with a ``name``) not yet in ``ledger``: ``run(spec)`` returns
+    {"name", "line"} (appended to ``ledger``) or {"name", "error"} (to ``errors``); a last
+    line cut short by a kill is dropped first. Returns the ledger's lines by name."""
+    for path in (ledger, errors):
+        if drop_cut_line(path):
+            print(f"cbmc: {path}: dropped a last line cut short by a kill", file=sys.stderr)
+    done = read_ledger(ledger)
+    todo = [s for s in specs if s.name not in done]
+    show = print_progress(time.perf_counter()) if progress and todo else None
+    for count, result in enumerate(execute(todo, workers, executor, run), 1):
+        if "error" in result:
+            append_line(errors, result)
+        else:
+            append_line(ledger, result["line"])
+        if show is not None:
+            show(count, len(todo), {**result, "line": {"condition": result["name"]}})
+    return read_ledger(ledger)
 
 
 def print_progress(start_s: float) -> Callable[[int, int, dict[str, Any]], None]:

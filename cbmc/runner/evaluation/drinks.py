@@ -15,7 +15,6 @@ demonstration used (``UNSEEN``). Every drink's account comes from the particles;
 from __future__ import annotations
 
 import json
-import sys
 import time
 import traceback
 from collections.abc import Sequence
@@ -28,14 +27,10 @@ import numpy as np
 from cbmc.errors import CbmcError
 from cbmc.learners.base import atomic_path
 from cbmc.runner.evaluation.campaign import (
-    append_line,
     campaign_lock,
-    drop_cut_line,
-    execute,
     keep_settings,
-    print_progress,
     read_errors,
-    read_ledger,
+    run_resumable,
 )
 
 COMPARED = {"phmm": ("phmm", "phmm-3demos", "hmm-gmr"), "hmm-gmr": ("hmm-gmr",)}
@@ -328,21 +323,8 @@ def evaluate_drinks(
 
             reports[name] = load_learner(path).fit_report()
         specs = campaign_specs(learners, sequences, seed, frame, paths)
-        for path in (ledger, errors):
-            if drop_cut_line(path):
-                print(f"cbmc: {path}: dropped a last line cut short by a kill", file=sys.stderr)
-        done = read_ledger(ledger)
-        todo = [s for s in specs if s.name not in done]
         started = time.perf_counter()
-        show = print_progress(started) if progress and todo else None
-        for count, result in enumerate(execute(todo, workers, executor, run_drinks_spec), 1):
-            if "error" in result:
-                append_line(errors, result)
-            else:
-                append_line(ledger, result["line"])
-            if show is not None:
-                show(count, len(todo), {**result, "line": {"condition": result["name"]}})
-        done = read_ledger(ledger)
+        done = run_resumable(specs, ledger, errors, run_drinks_spec, workers, executor, progress)
         lines = [done[s.name] for s in specs if s.name in done]
         summary = {
             "made_by": f"cbmc evaluate --learner {learner} --episodes {sequences} --out {out}",

@@ -1,0 +1,108 @@
+"""Benchmark of one update of paper 000's peephole LSTM skill at its 60 Hz: the network's
+step alone (``PeepholeCell.step``: 16 units, 6 inputs, numpy, no torch) and the whole
+``PouringLSTM.update`` the loop calls (sensors read, tilt and tared scale, the step, the
+bounds it streams: ``cbmc.learners.tilt_stream``). Weights: a file (``--weights``, e.g.
+docs/results/lstm/learners/m0.npz) or random ones; the inputs replay a tilt-and-pour
+trajectory. Prints one JSON object (median and p99 [us]).
+
+    python benchmarks/lstm.py [--steps 20000] [--weights FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+
+import numpy as np
+
+from cbmc.learners.lstm import PeepholeCell, load_weights, random_weights
+from cbmc.learners.lstm_skill import PouringLSTM
+
+STREAMED = {
+    f"drink-1/{row}": "tilt"
+    for row in (
+        "cup-top-behind-bottom",
+        "cup-top-above-bottom",
+        "cup-bottom-behind-glass",
+        "cup-bottom-left-glass",
+        "min-rot-velocity",
+        "max-rot-velocity",
+        "wait",
+    )
+}
+
+
+def _stats(times: np.ndarray) -> dict[str, float]:
+    return {
+        "median_us": round(float(np.median(times)), 2),
+        "p99_us": round(float(np.percentile(times, 99)), 2),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000)
+    parser.add_argument("--weights", help="an LSTM weights file (default: random weights)")
+    args = parser.parse_args()
+    weights = load_weights(args.weights) if args.weights else random_weights(seed=0)
+    tilts = np.radians(np.concatenate([np.linspace(0, 70, 300), np.linspace(70, 0, 200)]))
+    volumes = np.concatenate([np.zeros(150), np.linspace(0, 120, 200), np.full(150, 120.0)])
+
+    cell = PeepholeCell(weights)
+    inputs = [
+        [float(t), float(v), 0.108, 20.0, 500.0, 120.0] for t, v in zip(tilts, volumes, strict=True)
+    ]
+    step_times = np.empty(args.steps)
+    for k in range(args.steps):
+        x = inputs[k % len(inputs)]
+        start = time.perf_counter_ns()
+        cell.step(x)
+        step_times[k] = (time.perf_counter_ns() - start) / 1000.0
+
+    skill = PouringLSTM()
+    skill.weights_ = weights
+    skill.reset(
+        {
+            "cup_height_m": 0.108,
+            "lip_radius_m": 0.05,
+            "kappa_1_m": 20.0,
+            "volume_ml": 500.0,
+            "v_desired_ml": 120.0,
+            "density_kg_m3": 1000.0,
+        }
+    )
+    skill.begin_phase("drink-1", STREAMED)
+    samples = []
+    for t, v in zip(tilts, volumes, strict=True):
+        c, s = math.cos(t), math.sin(t)
+        rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        samples.append({"cup_rotation": rotation, "scale_kg": 0.3 + v * 1e-3})
+    update_times = np.empty(args.steps)
+    for k in range(args.steps):
+        sample = samples[k % len(samples)]
+        start = time.perf_counter_ns()
+        skill.update(sample)
+        update_times[k] = (time.perf_counter_ns() - start) / 1000.0
+    print(
+        json.dumps(
+            {
+                "benchmark": "peephole LSTM skill update (paper 000)",
+                "weights": args.weights or "random",
+                "hidden": weights.hidden,
+                "steps": args.steps,
+                "cell_step": _stats(step_times),
+                "skill_update": _stats(update_times),
+                "goal_us": 20.0,
+                "python": platform.python_version(),
+                "machine": platform.machine(),
+            },
+            indent=1,
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
