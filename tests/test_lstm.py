@@ -185,10 +185,15 @@ def test_weights_load_without_torch_and_bad_files_say_what_they_are(tmp_path):
     path = tmp_path / "m.npz"
     save_weights(replace(_weights(7), provenance={"note": "x"}), path)
     code = (
-        "import sys; sys.modules['torch'] = None\n"
+        "import sys; sys.modules['torch'] = None\n"  # an import of torch would fail
         "from cbmc.learners.lstm import load_weights, PeepholeCell\n"
+        "from cbmc.learners.lstm_skill import PouringLSTM\n"
         f"w = load_weights({str(path)!r}); print(PeepholeCell(w).step([0.1] * 6))\n"
-        "assert 'torch' not in [m for m in sys.modules if sys.modules[m] is not None]"
+        f"skill = PouringLSTM.from_weights({str(path)!r}); skill.reset({CONTEXT!r})\n"
+        "skill.begin_phase('drink-1', {'drink-1/wait': 'tilt'})\n"
+        "import numpy as np\n"
+        "values = skill.update({'cup_rotation': np.eye(3), 'scale_kg': 0.2})\n"
+        "assert values == {'drink-1/wait': 3600.0}, values"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
