@@ -347,6 +347,7 @@ def test_pour_statistics_count_only_pours_the_skill_ended():
     def line(error: float, ok: bool, spilled: float = 0.0) -> dict:
         return {
             "ok": ok,
+            "ended_by": "converged" if ok else "timeout",
             "error_ml": error,
             "spilled_ml": spilled,
             "scale_ml": 100.0 + error,
@@ -357,7 +358,15 @@ def test_pour_statistics_count_only_pours_the_skill_ended():
     assert stats["pours"] == 2 and stats["failed_pours"] == 1
     assert stats["mean_abs_error_ml"] == 5.0 and stats["mean_error_ml"] == -1.0
     assert stats["spilled_pours"] == 1 and stats["mean_spilled_ml"] == 0.75
-    assert pour_stats([line(1.0, False)]) == {"pours": 0, "failed_pours": 1}
+    # beside them, every pour with what it poured (the timed-out one too)
+    assert stats["mean_abs_error_with_failed_ml"] == round(100.0 / 3, 2)
+    assert stats["timed_out_pours"] == 1
+    assert pour_stats([line(1.0, False)]) == {
+        "pours": 0,
+        "failed_pours": 1,
+        "mean_abs_error_with_failed_ml": 1.0,
+        "timed_out_pours": 1,
+    }
 
 
 def test_gradual_gip_fine_tunes_on_all_practice_so_far_until_satisfactory(tmp_path, monkeypatch):

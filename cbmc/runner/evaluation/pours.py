@@ -24,7 +24,6 @@ I-IV beside the paper's.
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -136,7 +135,9 @@ def pour_specs(
 
 
 def pour_stats(lines: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Mean and SD of |error| over the pours that count, and what failed or spilled."""
+    """Mean and SD of |error| over the pours that count (the skill ended them), what failed
+    or spilled, and beside them the mean |error| over every pour, failed ones included with
+    what they poured (what the glass really got: ``mean_abs_error_with_failed_ml``)."""
     counted = [line for line in lines if line["ok"]]
     errors = np.array([line["error_ml"] for line in counted], dtype=float)
     spilled = np.array([line["spilled_ml"] for line in counted], dtype=float)
@@ -145,6 +146,9 @@ def pour_stats(lines: Sequence[dict[str, Any]]) -> dict[str, Any]:
         return round(float(v), 2)
 
     out: dict[str, Any] = {"pours": len(counted), "failed_pours": len(lines) - len(counted)}
+    if lines:
+        out["mean_abs_error_with_failed_ml"] = r(np.mean([abs(x["error_ml"]) for x in lines]))
+        out["timed_out_pours"] = sum(x["ended_by"] == "timeout" for x in lines)
     if errors.size:
         out.update(
             mean_abs_error_ml=r(np.mean(np.abs(errors))),
@@ -167,10 +171,11 @@ def by_container(lines: Sequence[dict[str, Any]], prefix: str) -> dict[str, Any]
     }
 
 
-def _mean_over(block: dict[str, Any], containers: Sequence[str]) -> float | None:
-    values = [
-        block[c]["mean_abs_error_ml"] for c in containers if "mean_abs_error_ml" in block.get(c, {})
-    ]
+def _mean_over(
+    block: dict[str, Any], containers: Sequence[str], key: str = "mean_abs_error_with_failed_ml"
+) -> float | None:
+    """The mean over containers of one statistic (None unless every container has it)."""
+    values = [block[c][key] for c in containers if key in block.get(c, {})]
     return round(float(np.mean(values)), 2) if len(values) == len(containers) else None
 
 
@@ -182,12 +187,14 @@ def tables_markdown(summary: dict[str, Any]) -> str:
             f"| {label} | {s.get('pours', 0)} | {s.get('failed_pours', 0)} | "
             f"{s.get('mean_abs_error_ml', '-')} | {s.get('sd_abs_error_ml', '-')} | "
             f"{s.get('mean_error_ml', '-')} | {s.get('spilled_pours', '-')} | "
-            f"{s.get('mean_spilled_ml', '-')} | {paper} |"
+            f"{s.get('mean_spilled_ml', '-')} | {s.get('mean_abs_error_with_failed_ml', '-')} | "
+            f"{paper} |"
         )
 
     head = (
         "| container | pours | failed | mean abs error [ml] | SD [ml] | mean error [ml] | "
-        "spilled pours | mean spilled [ml] | paper 000 |\n|---|---|---|---|---|---|---|---|---|"
+        "spilled pours | mean spilled [ml] | mean abs error, failed included [ml] | paper 000 |\n"
+        "|---|---|---|---|---|---|---|---|---|---|"
     )
     t1 = PAPER["table1"]
     out = ["## Table I: M0 on paper 002's cup (trained on) and the similar containers", "", head]
@@ -333,21 +340,24 @@ def evaluate_lstm(
             "table4": gradual,
             "paper": PAPER,
         }
-        cv = [
-            table2.get(f"{b}, {c}", {}).get("mean_abs_error_ml")
-            for b in BASELINES
-            for c in BASELINE_CONTAINERS
-        ]
+        cv_keys = [f"{b}, {c}" for b in BASELINES for c in BASELINE_CONTAINERS]
+        # every pour counts in the headline, failed ones with what they poured (paper 000
+        # reports every pour); the tables give the counted pours beside them
         summary["headline"] = {
             "similar_mean_abs_error_ml": _mean_over(summary["table1"], SIMILAR[1:]),
             "novel_before_gip_mean_abs_error_ml": _mean_over(summary["table3"]["before"], NOVEL),
             "novel_after_gip_mean_abs_error_ml": _mean_over(after, NOVEL),
-            "constant_velocity_mean_abs_error_ml": round(float(np.mean(cv)), 2)
-            if None not in cv
-            else None,
+            "constant_velocity_mean_abs_error_ml": _mean_over(table2, cv_keys),
             "trained_container_mean_abs_error_ml": summary["table1"]["paper002-cup"].get(
-                "mean_abs_error_ml"
+                "mean_abs_error_with_failed_ml"
             ),
+            "failed_pours": sum(
+                x["failed_pours"]
+                for block in (summary["table1"], table2, summary["table3"]["before"], after)
+                for x in block.values()
+                if x
+            ),
+            "counts": "every pour, failed (timed-out) ones with what they poured",
         }
         write_json(out / "summary.json", summary)
         from cbmc.learners.base import atomic_path
@@ -355,7 +365,3 @@ def evaluate_lstm(
         with atomic_path(out / "tables.md") as tmp:
             tmp.write_text(tables_markdown(summary), encoding="utf-8")
         return summary
-
-
-def summary_line(summary: dict[str, Any]) -> str:
-    return json.dumps(summary["headline"])
