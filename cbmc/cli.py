@@ -333,12 +333,13 @@ def _practice(args: argparse.Namespace) -> int:
     container = _container(args.container)
     base = _weights(args.weights)
     if args.mode == "batch":
-        result = gip_batch(base, container, args.pours, Path(args.out), args.seed, args.workers)
+        pours = 36 if args.pours is None else args.pours
+        result = gip_batch(base, container, pours, Path(args.out), args.seed, args.workers)
     else:
         result = gip_gradual(
             base,
             container,
-            args.pours,
+            10 if args.pours is None else args.pours,
             Path(args.out),
             args.satisfactory_ml,
             args.rounds,
@@ -583,7 +584,10 @@ def build_parser() -> argparse.ArgumentParser:
         "container and model (default 15)",
     )
     evaluate.add_argument(
-        "--practice", type=arguments.count, default=24, help="lstm: batch GiP practice pours"
+        "--practice",
+        type=arguments.count,
+        default=36,
+        help="lstm: batch GiP practice pours (paper: 36)",
     )
     evaluate.add_argument(
         "--round-pours", type=arguments.count, default=10, help="lstm: gradual GiP per round"
@@ -617,7 +621,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     practice.add_argument("--learner", choices=["lstm"], default="lstm")
     practice.add_argument("--container", required=True, help=CONTAINER_HELP)
-    practice.add_argument("--pours", type=arguments.count, default=24, help="per round")
+    practice.add_argument(
+        "--pours",
+        type=arguments.count,
+        default=None,
+        help="practice pours (default 36); gradual: per round (default 10), as paper 000",
+    )
     practice.add_argument(
         "--weights", required=True, type=arguments.existing_file, help="the model to practise"
     )

@@ -258,7 +258,7 @@ def tables_markdown(summary: dict[str, Any]) -> str:
 def evaluate_lstm(
     out: str | Path,
     pours: int = 15,
-    practice: int = 24,
+    practice: int = 36,
     round_pours: int = 10,
     rounds: int = 3,
     epochs: int = 150,
