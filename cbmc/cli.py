@@ -718,6 +718,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("cbmc: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a clear one-line error instead of a traceback
+        from cbmc.robots.errors import PlantUnstableError
+
+        if isinstance(exc, PlantUnstableError):  # the physics, not the user's input
+            print(f"cbmc: error: {exc}", file=sys.stderr)
+            return 1
         if isinstance(exc, user_errors()):
             message = str(exc)
         elif isinstance(exc, OSError) and exc.strerror:  # the disk, not cbmc

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from cbmc.robots.errors import PlantUnstableError
 from cbmc.robots.events import EventDetectors, StepSignals
 from cbmc.robots.liquid import (
     GroundTruth,
@@ -183,6 +184,7 @@ class PouringPlant:
         self._set_liquid_mass()
         mujoco.mj_forward(self.model, d)
         self.events = EventDetectors(self.dt, **EVENT_OPTIONS)
+        self._unstable = self._divergences()
         self._steps = 0
         self._twist_step = -1  # the step whose cup twist ``_twist`` holds
         self._sensors: Sensors | None = None
@@ -360,11 +362,26 @@ class PouringPlant:
         return particles * self.particle_volume_m3 * 1e6
 
     # -- stepping -------------------------------------------------------------------------------
+    def _divergences(self) -> int:
+        """How often MuJoCo found its state diverged (and reset it) in this data."""
+        w, kinds = self.data.warning, mujoco.mjtWarning
+        return sum(
+            int(w[k].number)
+            for k in (kinds.mjWARN_BADQPOS, kinds.mjWARN_BADQVEL, kinds.mjWARN_BADQACC)
+        )
+
     def step(self, q_dot: np.ndarray) -> None:
         """Command joint velocities [rad/s] for one step (dt = 1 ms) and advance."""
         d = self.data
         d.ctrl[self._actuators] = q_dot
         mujoco.mj_step(self.model, d)
+        if self._divergences() != self._unstable:
+            # MuJoCo met NaN/huge positions, velocities or accelerations and reset its
+            # state to the model's start
+            raise PlantUnstableError(
+                f"the simulation became unstable after {self._steps * self.dt:.3f} s "
+                "(MuJoCo reset its state); the episode cannot go on"
+            )
         k = self._steps = self._steps + 1  # first: what is read from here on is step k's
         pose = self.cup_pose()  # read once per step: the classifier and the signals share it
         self._pour(pose)

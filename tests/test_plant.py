@@ -403,3 +403,18 @@ def test_the_controller_follows_the_turning_maker():
     # while the maker moves at 3 cm/s
     assert np.all(offsets[:, 0] > -0.09) and np.all(offsets[:, 0] < -0.02)
     assert np.all(np.abs(offsets[:, 1]) < 0.04)
+
+
+def test_a_diverging_simulation_stops_with_a_clear_error():
+    """MuJoCo resets its state when the accelerations blow up; the plant says so instead of
+    going on from the model's start (its event detectors would see time run backwards)."""
+    from cbmc.robots.errors import PlantUnstableError
+
+    plant = PouringPlant(build_scene(SceneConfig(fill=0.1, seed=1)))
+    plant.step(np.zeros(7))
+    plant.data.qvel[:] = 1e20  # a blow-up
+    with pytest.raises(PlantUnstableError, match="became unstable after 0.001 s"):
+        for _ in range(5):
+            plant.step(np.zeros(7))
+    plant.reset()  # a fresh start is fine
+    plant.step(np.zeros(7))
