@@ -244,13 +244,14 @@ def tables_markdown(summary: dict[str, Any]) -> str:
         "## Table IV: gradual GiP in the wine bottle",
         "",
         "| round | model | practice pours | mean abs scale error [ml] | "
-        "mean abs error (particles) [ml] |",
-        "|---|---|---|---|---|",
+        "mean abs error, particles, failed included [ml] | timed out |",
+        "|---|---|---|---|---|---|",
     ]
     for r in summary.get("table4", {}).get("rounds", []):
         out.append(
             f"| {r['round']} | {Path(r['model']).name} | {r['practice_pours']} | "
-            f"{r['scale_error_ml']} | {r.get('mean_abs_error_ml', '-')} |"
+            f"{r['scale_error_ml']} | {r.get('mean_abs_error_with_failed_ml', '-')} | "
+            f"{r.get('timed_out_pours', '-')} |"
         )
     return "\n".join(out) + "\n"
 
