@@ -95,7 +95,6 @@ class ScaleTiltSkill:
         self._phase = name if self._stream.begin(name, streamed, self.channel) else None
         self._tare_kg: float | None = None
         self._tilted = False
-        self.log_: list[tuple[float, float, float]] = []  # (tilt, volume, omega) per update
         self.begin_pour()
 
     def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
@@ -116,7 +115,6 @@ class ScaleTiltSkill:
         if not math.isfinite(omega):
             omega = 0.0  # a rule that breaks holds the tilt
         alpha = self._stream.advance(omega, 1.0 / self.rate_hz)
-        self.log_.append((tilt, volume, omega))
         if alpha >= self.pour_tilt_rad:
             self._tilted = True
         if self._tilted and alpha <= self.done_tilt_rad:
