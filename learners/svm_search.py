@@ -1,0 +1,202 @@
+"""Paper 003's learning from failed and successful demonstrations: a degree-2 polynomial SVM
+over task states, the search for initial parameters on its success side (Algorithm 1) and
+the refinement rules learned from how demonstrators recovered from failures (Algorithm 2).
+
+A state is one row of numbers: the context (paper 003: the amount to pour p, the table's
+speed v, the fill f), held fixed in a search, and the parameters the robot chooses (alpha,
+omega, t_p, alpha_f). Everything works on plain arrays; the pouring scene's demonstrations
+and runner come with issue 17's turntable (not yet built).
+
+- ``QuadraticSVM``: scikit-learn's ``SVC(kernel="poly", degree=2)`` on standardised states,
+  C, gamma and coef0 chosen by 10-fold cross-validation (paper 003: degree 2 chosen that
+  way, 70.7 % accuracy on 170 demonstrations). Its decision function collapses to a
+  quadratic form, f(z) = z^T A z + g^T z + c on the standardised state z (with support
+  vectors s_i, dual coefficients a_i: (gamma s_i.z + r)^2 summed gives A = gamma^2 sum a_i
+  s_i s_i^T, g = 2 gamma r sum a_i s_i, c = r^2 sum a_i + b), evaluated for many states at
+  once without the support vectors.
+- ``search_parameters`` (Algorithm 1): a grid of ``levels`` values per parameter over the
+  demonstrated range, the context held; the candidates classified success; for each, the
+  nearest successful demonstration s' (weighted Euclidean distance) and a line search from
+  the candidate toward s' (context held) for the success state closest to s'; of those, the
+  one nearest to any demonstration.
+- ``RefinementRules`` (Algorithm 2): for each failed demonstration and the parameter its
+  demonstrator said they would change, the smallest change that the classifier calls a
+  success (a line search), normalised by the parameter's value; per parameter a straight
+  line of that change against the signed penalty (over-pour +, under-pour -). ``refine``
+  takes the failed demonstration nearest to a failed try, its parameter, and changes it by
+  the line's value at the try's penalty.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+
+class QuadraticSVM:
+    """Degree-2 polynomial SVM on standardised states, chosen by cross-validation."""
+
+    def __init__(
+        self,
+        cs: Sequence[float] = (0.1, 1.0, 10.0, 100.0),
+        coef0s: Sequence[float] = (0.0, 1.0),
+        gammas: Sequence[float | str] = ("scale", 0.1, 1.0),
+        folds: int = 10,
+        seed: int = 0,
+    ) -> None:
+        self.cs, self.coef0s, self.gammas = tuple(cs), tuple(coef0s), tuple(gammas)
+        self.folds, self.seed = folds, seed
+
+    def fit(self, states: np.ndarray, success: np.ndarray) -> QuadraticSVM:
+        """Fit on (N, D) states and (N,) success flags (1: success, 0: failure)."""
+        from sklearn.model_selection import GridSearchCV, StratifiedKFold
+        from sklearn.svm import SVC
+
+        x, y = np.asarray(states, dtype=float), np.asarray(success).astype(int)
+        if x.ndim != 2 or len(x) != len(y):
+            raise ValueError(f"states (N, D) and N flags expected, got {x.shape} and {y.shape}")
+        if set(np.unique(y)) != {0, 1}:
+            raise ValueError("the demonstrations must hold successes and failures")
+        self.mean_, self.scale_ = x.mean(axis=0), x.std(axis=0)
+        self.scale_[self.scale_ <= 1e-12] = 1.0
+        z = (x - self.mean_) / self.scale_
+        folds = min(self.folds, int(np.bincount(y).min()))
+        grid = GridSearchCV(
+            SVC(kernel="poly", degree=2),
+            {"C": list(self.cs), "coef0": list(self.coef0s), "gamma": list(self.gammas)},
+            cv=StratifiedKFold(folds, shuffle=True, random_state=self.seed),
+        )
+        grid.fit(z, y)
+        svc = grid.best_estimator_
+        self.svc_, self.cv_accuracy_, self.params_ = svc, float(grid.best_score_), grid.best_params_
+        gamma, r = float(svc._gamma), float(svc.coef0)
+        a, s = svc.dual_coef_[0], svc.support_vectors_
+        self.A_ = gamma**2 * (s.T * a) @ s
+        self.g_ = 2.0 * gamma * r * (a @ s)
+        self.c_ = r**2 * float(a.sum()) + float(svc.intercept_[0])
+        return self
+
+    def decision(self, states: np.ndarray) -> np.ndarray:
+        """The SVM's decision function for (..., D) raw states (> 0: success)."""
+        z = (np.asarray(states, dtype=float) - self.mean_) / self.scale_
+        return np.einsum("...i,ij,...j->...", z, self.A_, z) + z @ self.g_ + self.c_
+
+    def success(self, states: np.ndarray) -> np.ndarray:
+        return self.decision(states) > 0.0
+
+    def fit_report(self) -> list[dict[str, Any]]:
+        return [
+            {"model": "SVM, polynomial degree 2", "cv_accuracy": self.cv_accuracy_, **self.params_}
+        ]
+
+
+def distance_weights(states: np.ndarray, success: np.ndarray) -> np.ndarray:
+    """Per-dimension weights of the distance (paper 003: from how far the success and failure
+    means lie apart), in units of each dimension's spread; all ones where they coincide."""
+    x, y = np.asarray(states, dtype=float), np.asarray(success).astype(bool)
+    spread = x.std(axis=0)
+    spread[spread <= 1e-12] = 1.0
+    apart = np.abs(x[y].mean(axis=0) - x[~y].mean(axis=0)) / spread
+    return np.where(apart > 1e-12, apart, 1.0) / spread
+
+
+def search_parameters(
+    svm: QuadraticSVM,
+    states: np.ndarray,
+    success: np.ndarray,
+    context: Sequence[float],
+    levels: int = 10,
+    steps: int = 50,
+) -> np.ndarray | None:
+    """Algorithm 1: the parameters (the state's columns after the context) for ``context``
+    (its first columns); None if no candidate is classified a success."""
+    x, ok = np.asarray(states, dtype=float), np.asarray(success).astype(bool)
+    k = len(context)
+    lo, hi = x[:, k:].min(axis=0), x[:, k:].max(axis=0)
+    axes = [np.linspace(a, b, levels) for a, b in zip(lo, hi, strict=True)]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(lo))
+    candidates = np.column_stack([np.tile(context, (len(grid), 1)), grid])
+    candidates = candidates[svm.success(candidates)]
+    if not len(candidates):
+        return None
+    w = distance_weights(x, ok)
+    good = x[ok]
+    nearest = good[np.argmin(_distances(candidates, good, w), axis=1)]  # s' of each s
+    target = nearest.copy()
+    target[:, :k] = context  # the line keeps the context
+    gammas = np.linspace(1.0, 0.0, steps + 1)  # from s' back to s: the first success found
+    line = candidates[None] + gammas[:, None, None] * (target - candidates)[None]
+    first = np.argmax(svm.success(line), axis=0)  # s itself (gamma 0) is a success
+    found = line[first, np.arange(len(candidates))]  # s'' per candidate
+    best = int(np.argmin(_distances(found, x, w).min(axis=1)))
+    return found[best, k:]
+
+
+def _distances(a: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(len(a), len(b)) weighted Euclidean distances."""
+    return np.sqrt((((a[:, None, :] - b[None, :, :]) * w) ** 2).sum(axis=-1))
+
+
+@dataclass
+class RefinementRules:
+    """Algorithm 2's rules: per parameter (a column index) a line of the normalised change
+    against the signed penalty (fitted by ``fit``)."""
+
+    svm: QuadraticSVM
+    steps: int = 200
+
+    def fit(
+        self,
+        failures: np.ndarray,
+        penalties: np.ndarray,
+        chosen: Sequence[int],
+        bounds: tuple[np.ndarray, np.ndarray],
+    ) -> RefinementRules:
+        """``failures`` (M, D) failed demonstrations, their signed ``penalties`` (M,), the
+        column each demonstrator chose to change, and the (lower, upper) range of every
+        column (where the line search may look)."""
+        self.failures_ = np.asarray(failures, dtype=float)
+        self.chosen_ = np.asarray(chosen, dtype=int)
+        points: dict[int, list[tuple[float, float]]] = {}
+        for state, penalty, j in zip(self.failures_, penalties, self.chosen_, strict=True):
+            change = self._smallest_change(state, int(j), bounds)
+            if change is not None and abs(state[j]) > 1e-12:
+                points.setdefault(int(j), []).append((float(penalty), change / state[j]))
+        self.lines_ = {}
+        for j, pts in points.items():
+            p = np.array(pts)
+            if len(p) >= 2 and np.ptp(p[:, 0]) > 0:
+                self.lines_[j] = tuple(np.polyfit(p[:, 0], p[:, 1], 1))
+            else:
+                self.lines_[j] = (0.0, float(p[:, 1].mean()))
+        return self
+
+    def _smallest_change(
+        self, state: np.ndarray, j: int, bounds: tuple[np.ndarray, np.ndarray]
+    ) -> float | None:
+        """The smallest change of column j (either way) that the classifier calls success."""
+        values = np.linspace(bounds[0][j], bounds[1][j], self.steps + 1)
+        tries = np.tile(state, (len(values), 1))
+        tries[:, j] = values
+        ok = self.svm.success(tries)
+        if not ok.any():
+            return None
+        changes = values[ok] - state[j]
+        return float(changes[np.argmin(np.abs(changes))])
+
+    def refine(self, state: np.ndarray, penalty: float) -> np.ndarray:
+        """The next try after a failed ``state`` with signed ``penalty``: the parameter the
+        nearest failed demonstration's demonstrator changed, by the rule's relative change."""
+        state = np.asarray(state, dtype=float)
+        usable = np.isin(self.chosen_, list(self.lines_))
+        if not usable.any():
+            return state.copy()
+        distances = np.linalg.norm(self.failures_[usable] - state, axis=1)
+        j = int(self.chosen_[usable][np.argmin(distances)])
+        slope, offset = self.lines_[j]
+        out = state.copy()
+        out[j] = state[j] * (1.0 + slope * penalty + offset)
+        return out

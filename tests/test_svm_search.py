@@ -1,0 +1,72 @@
+"""Paper 003's SVM search and refinement rules on synthetic demonstrations whose success
+region is known: a pour succeeds when its pouring time t (one parameter) lies within 0.25
+of the time the amount p (the context) needs, t* = 1 + p; longer over-pours, shorter
+under-pours, the penalty the distance beyond the tolerance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cbmc.learners.svm_search import QuadraticSVM, RefinementRules, search_parameters
+
+
+def _demos(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(0.0, 2.0, n)
+    t = rng.uniform(0.0, 4.0, n)
+    tilt = rng.uniform(0.5, 1.5, n)  # a parameter that does not matter
+    excess = t - (1.0 + p)
+    success = np.abs(excess) <= 0.25
+    penalty = np.where(success, 0.0, excess - np.sign(excess) * 0.25)
+    return np.column_stack([p, t, tilt]), success.astype(int), penalty
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    states, success, _ = _demos(300)
+    return QuadraticSVM(folds=5).fit(states, success), states, success
+
+
+def test_the_decision_function_is_a_quadratic_form(fitted):
+    svm, states, _ = fitted
+    probe = np.random.default_rng(1).normal(size=(50, 3)) * 2.0 + 1.0
+    z = (probe - svm.mean_) / svm.scale_
+    assert np.allclose(svm.decision(probe), svm.svc_.decision_function(z), atol=1e-8)
+    assert svm.decision(probe[0]).shape == ()  # one state too
+
+
+def test_cross_validation_learns_the_band(fitted):
+    svm, states, success = fitted
+    assert svm.cv_accuracy_ > 0.85  # a band is quadratic: the kernel can draw it
+    test, truth, _ = _demos(400, seed=5)
+    assert np.mean(svm.success(test) == truth.astype(bool)) > 0.85
+    (report,) = svm.fit_report()
+    assert report["cv_accuracy"] == svm.cv_accuracy_ and "coef0" in report
+
+
+def test_the_search_finds_parameters_inside_the_success_band(fitted):
+    svm, states, success = fitted
+    for p in (0.4, 1.0, 1.6):
+        t, tilt = search_parameters(svm, states, success, [p])
+        assert abs(t - (1.0 + p)) <= 0.25, p
+        assert 0.5 <= tilt <= 1.5
+        assert svm.success(np.array([p, t, tilt]))
+
+
+def test_refinement_learns_to_shorten_an_over_pour(fitted):
+    svm, states, success = fitted
+    failures, _, penalties = _demos(200, seed=2)
+    failed = penalties != 0.0
+    failures, penalties = failures[failed], penalties[failed]
+    chosen = [1] * len(failures)  # every demonstrator would change the pouring time
+    bounds = (states.min(axis=0), states.max(axis=0))
+    rules = RefinementRules(svm).fit(failures, penalties, chosen, bounds)
+    slope, _ = rules.lines_[1]
+    assert slope < 0.0  # more over-pour: a larger cut of the pouring time
+    over = np.array([1.0, 2.9, 1.0])  # t* = 2: 0.65 beyond the tolerance
+    refined = rules.refine(over, 0.65)
+    assert refined[1] < over[1] and refined[0] == over[0] and refined[2] == over[2]
+    assert abs(refined[1] - 2.0) < abs(over[1] - 2.0)
+    with pytest.raises(ValueError, match="successes and failures"):
+        QuadraticSVM().fit(states[success == 1], success[success == 1])
