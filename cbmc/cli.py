@@ -319,6 +319,8 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
         workers=args.workers,
         seed=args.seed,
         weights=_weights(args.weights),
+        frame=args.frame,
+        executor=args.executor,
     )
     failed = summary["pours_failed_to_run"]
     return _campaign_report(args, "tables.md", failed, "pours", summary["headline"])
@@ -606,7 +608,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)
     evaluate.add_argument("--table", type=arguments.existing_file, help=TABLE_HELP)
     evaluate.add_argument(
-        "--frame", type=arguments.existing_file, help="motion frame (default: pour.yaml)"
+        "--frame",
+        type=arguments.existing_file,
+        help="motion frame (default: pour.yaml; lstm: pour-stream.yaml)",
     )
     evaluate.add_argument(
         "--seed", type=arguments.seed, default=1, help="seed of the unseen contexts"

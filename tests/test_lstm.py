@@ -376,7 +376,7 @@ def test_gradual_gip_fine_tunes_on_all_practice_so_far_until_satisfactory(tmp_pa
     errors = iter([30.0, 12.0, 3.0])  # each round's mean |scale - goal|
     tuned_on: list[list[str]] = []
 
-    def fake_series(specs, ledger, workers=1, progress=True):
+    def fake_series(specs, ledger, *args):
         e = next(errors)
         return [
             {

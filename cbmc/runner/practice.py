@@ -126,7 +126,13 @@ def run_series(
 
 
 def practice_specs(
-    container: str, pours: int, weights: str, out: Path, seed: int, first: int = 0
+    container: str,
+    pours: int,
+    weights: str,
+    out: Path,
+    seed: int,
+    first: int = 0,
+    frame: str | None = None,
 ) -> list[PourSpec]:
     """Practice pours ``first`` .. ``first + pours - 1`` in ``container`` with the model
     ``weights``, each recorded under ``out/recordings/``."""
@@ -140,7 +146,7 @@ def practice_specs(
                 "lstm",
                 context,
                 weights,
-                str(default_frame()),
+                frame or str(default_frame()),
                 str(out / "recordings" / f"{name}.h5"),
             )
         )
@@ -213,11 +219,14 @@ def gip_batch(
     workers: int = 1,
     progress: bool = True,
     epochs: int | None = None,
+    frame: str | None = None,
+    executor: str = "process",
 ) -> dict[str, Any]:
-    """Batch GiP: ``pours`` practices with ``base``, one fine-tuning on all of them."""
+    """Batch GiP: ``pours`` practices with ``base``, one fine-tuning on all of them
+    (``frame``: the pour's motion frame, default ``pour-stream.yaml``)."""
     out = Path(out)
-    specs = practice_specs(container, pours, str(base), out, seed)
-    lines = run_series(specs, out / "practice.jsonl", workers, progress)
+    specs = practice_specs(container, pours, str(base), out, seed, frame=frame)
+    lines = run_series(specs, out / "practice.jsonl", workers, progress, executor)
     model = out / "model.npz"
     if not model.exists():
         fine_tune(
@@ -249,13 +258,16 @@ def gip_gradual(
     workers: int = 1,
     progress: bool = True,
     epochs: int | None = None,
+    frame: str | None = None,
+    executor: str = "process",
 ) -> dict[str, Any]:
     """Algorithm 1 (gradual fine-tuning), see the module; returns each round's error."""
     out = Path(out)
     model, data, history = str(base), [], []
     for k in range(rounds + 1):
-        specs = practice_specs(container, pours, model, out / f"round-{k}", seed, first=k * pours)
-        lines = run_series(specs, out / f"round-{k}" / "practice.jsonl", workers, progress)
+        here = out / f"round-{k}"
+        specs = practice_specs(container, pours, model, here, seed, k * pours, frame)
+        lines = run_series(specs, here / "practice.jsonl", workers, progress, executor)
         error = series_error_ml(lines) if lines else float("inf")
         history.append(
             {

@@ -117,10 +117,15 @@ def train_m0(out: Path, epochs: int, seed: int, sequences: str | Path | None = N
 
 
 def pour_specs(
-    name: str, learner: str, containers: Sequence[str], pours: int, seed: int, weights: str | None
+    name: str,
+    learner: str,
+    containers: Sequence[str],
+    pours: int,
+    seed: int,
+    weights: str | None,
+    frame: str,
 ) -> list[PourSpec]:
     """``pours`` evaluation pours per container (the same contexts for every model)."""
-    frame = str(default_frame())
     return [
         PourSpec(
             f"{name}_{c}_{i:03d}",
@@ -267,8 +272,11 @@ def evaluate_lstm(
     seed: int = 1,
     progress: bool = True,
     weights: str | Path | None = None,
+    frame: str | Path | None = None,
+    executor: str = "process",
 ) -> dict[str, Any]:
-    """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``."""
+    """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``.
+    ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``)."""
     if min(pours, practice, round_pours, epochs, workers) < 1 or rounds < 0:
         raise CbmcError(
             "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1"
@@ -283,7 +291,9 @@ def evaluate_lstm(
         "epochs": epochs,
         "seed": seed,
         "weights": None if weights is None else str(weights),
+        "frame": None if frame is None else str(frame),
     }
+    frame_path = str(frame or default_frame())
     started = time.perf_counter()
     with campaign_lock(out):
         keep_settings(out, settings)
@@ -293,15 +303,17 @@ def evaluate_lstm(
         elif not m0.exists():
             train_m0(m0, epochs, seed)
         ledger = out / "episodes.jsonl"
-        specs = pour_specs("m0", "lstm", (*SIMILAR, *NOVEL), pours, seed, str(m0))
+        specs = pour_specs("m0", "lstm", (*SIMILAR, *NOVEL), pours, seed, str(m0), frame_path)
         for b in BASELINES:
-            specs += pour_specs(b, b, BASELINE_CONTAINERS, pours, seed, None)
-        lines = run_series(specs, ledger, workers, progress)
+            specs += pour_specs(b, b, BASELINE_CONTAINERS, pours, seed, None, frame_path)
+        lines = run_series(specs, ledger, workers, progress, executor)
         gip = {}
+        run = {"frame": frame_path, "executor": executor}
         for c in NOVEL:
-            gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress)
-            specs += pour_specs(f"gip-{c}", "lstm", (c,), pours, seed, gip[c]["model"])
-        lines = run_series(specs, ledger, workers, progress)
+            gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress, **run)
+            model = gip[c]["model"]
+            specs += pour_specs(f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path)
+        lines = run_series(specs, ledger, workers, progress, executor)
         gradual = gip_gradual(
             m0,
             GRADUAL_CONTAINER,
@@ -312,6 +324,7 @@ def evaluate_lstm(
             seed,
             workers,
             progress,
+            **run,
         )
         for r in gradual["rounds"]:
             from cbmc.runner.evaluation.campaign import read_ledger
