@@ -289,7 +289,10 @@ def _need_torch(what: str) -> None:
     from importlib.util import find_spec
 
     if find_spec("torch") is None:
-        raise CbmcError(f"{what} trains the LSTM in torch: pip install 'cbmc[lstm]'")
+        raise CbmcError(
+            f"{what} trains the LSTM in torch: pip install torch==2.13.0 "
+            "'cbmc-pouring[lstm]' (or -e '.[lstm]' in a clone)"
+        )
 
 
 def _weights(path: str | None) -> str | None:

@@ -403,3 +403,18 @@ def test_gradual_gip_fine_tunes_on_all_practice_so_far_until_satisfactory(tmp_pa
     assert result["model"].endswith("model-2.npz")  # the model that was satisfactory
     names = [p for t in tuned_on for p in t]
     assert len(set(tuned_on[1])) == 4 and set(tuned_on[0]) <= set(tuned_on[1]) and names
+
+
+def test_practice_without_torch_says_how_to_install_it(tmp_path):
+    weights = tmp_path / "m.npz"
+    save_weights(_weights(9), weights)
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "from cbmc.cli import main\n"
+        f"sys.exit(main(['practice', '--container', 'mug', '--weights', {str(weights)!r}, "
+        f"'--out', {str(tmp_path / 'out')!r}]))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert "cbmc-pouring[lstm]" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

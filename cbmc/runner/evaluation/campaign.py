@@ -501,7 +501,8 @@ def execute_ray(
         import ray
     except ImportError:
         raise CbmcError(
-            "the ray executor needs Ray: pip install 'cbmc[ray]' (or use --executor process)"
+            "the ray executor needs Ray: pip install 'cbmc-pouring[ray]' "
+            "(or use --executor process)"
         ) from None
     started = not ray.is_initialized()
     if started:
