@@ -15,6 +15,8 @@ import json
 import math
 import platform
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +35,17 @@ STREAMED = {
         "wait",
     )
 }
+
+
+def _timed(call: Callable[[Any], Any], inputs: list[Any], steps: int) -> np.ndarray:
+    """[us] per ``call(input)``, cycling through ``inputs`` for ``steps`` calls."""
+    times = np.empty(steps)
+    for k in range(steps):
+        x = inputs[k % len(inputs)]
+        start = time.perf_counter_ns()
+        call(x)
+        times[k] = (time.perf_counter_ns() - start) / 1000.0
+    return times
 
 
 def _stats(times: np.ndarray) -> dict[str, float]:
@@ -55,12 +68,7 @@ def main() -> None:
     inputs = [
         [float(t), float(v), 0.108, 20.0, 500.0, 120.0] for t, v in zip(tilts, volumes, strict=True)
     ]
-    step_times = np.empty(args.steps)
-    for k in range(args.steps):
-        x = inputs[k % len(inputs)]
-        start = time.perf_counter_ns()
-        cell.step(x)
-        step_times[k] = (time.perf_counter_ns() - start) / 1000.0
+    step_times = _timed(cell.step, inputs, args.steps)
 
     skill = PouringLSTM()
     skill.weights_ = weights
@@ -80,12 +88,7 @@ def main() -> None:
         c, s = math.cos(t), math.sin(t)
         rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
         samples.append({"cup_rotation": rotation, "scale_kg": 0.3 + v * 1e-3})
-    update_times = np.empty(args.steps)
-    for k in range(args.steps):
-        sample = samples[k % len(samples)]
-        start = time.perf_counter_ns()
-        skill.update(sample)
-        update_times[k] = (time.perf_counter_ns() - start) / 1000.0
+    update_times = _timed(skill.update, samples, args.steps)
     print(
         json.dumps(
             {

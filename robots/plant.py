@@ -184,6 +184,10 @@ class PouringPlant:
         self._set_liquid_mass()
         mujoco.mj_forward(self.model, d)
         self.events = EventDetectors(self.dt, **EVENT_OPTIONS)
+        kinds = mujoco.mjtWarning
+        self._divergence_stats = tuple(  # views into MjData's warning counters, read per step
+            d.warning[k] for k in (kinds.mjWARN_BADQPOS, kinds.mjWARN_BADQVEL, kinds.mjWARN_BADQACC)
+        )
         self._unstable = self._divergences()
         self._steps = 0
         self._twist_step = -1  # the step whose cup twist ``_twist`` holds
@@ -364,11 +368,8 @@ class PouringPlant:
     # -- stepping -------------------------------------------------------------------------------
     def _divergences(self) -> int:
         """How often MuJoCo found its state diverged (and reset it) in this data."""
-        w, kinds = self.data.warning, mujoco.mjtWarning
-        return sum(
-            int(w[k].number)
-            for k in (kinds.mjWARN_BADQPOS, kinds.mjWARN_BADQVEL, kinds.mjWARN_BADQACC)
-        )
+        a, b, c = self._divergence_stats
+        return a.number + b.number + c.number
 
     def step(self, q_dot: np.ndarray) -> None:
         """Command joint velocities [rad/s] for one step (dt = 1 ms) and advance."""

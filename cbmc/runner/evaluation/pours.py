@@ -184,6 +184,11 @@ def _mean_over(
     return round(float(np.mean(values)), 2) if len(values) == len(containers) else None
 
 
+def _paper_line(title: str, numbers: dict[str, tuple[float, float]]) -> str:
+    """One line of the paper's mean (SD) errors [ml]."""
+    return f"{title}: " + ", ".join(f"{k} {m} ({sd})" for k, (m, sd) in numbers.items()) + " ml."
+
+
 def tables_markdown(summary: dict[str, Any]) -> str:
     """Tables I-IV beside the paper's."""
 
@@ -206,13 +211,8 @@ def tables_markdown(summary: dict[str, Any]) -> str:
     for c, s in summary["table1"].items():
         paper = f"{t1['Red Cup'][0]} ({t1['Red Cup'][1]}) Red Cup" if c == "paper002-cup" else "-"
         out.append(row(c, s, paper))
-    out += [
-        "",
-        "Paper 000's Table I (other containers): "
-        + ", ".join(f"{k} {m} ({sd})" for k, (m, sd) in t1.items() if k != "Red Cup")
-        + " ml.",
-        "",
-    ]
+    others = {k: v for k, v in t1.items() if k != "Red Cup"}
+    out += ["", _paper_line("Paper 000's Table I (other containers)", others), ""]
     out += [
         "## Table II: constant-velocity baselines",
         "",
@@ -220,13 +220,7 @@ def tables_markdown(summary: dict[str, Any]) -> str:
     ]
     for key, s in summary["table2"].items():
         out.append(row(key, s, "-"))
-    out += [
-        "",
-        "Paper 000's Table II: "
-        + ", ".join(f"{k} {m} ({sd})" for k, (m, sd) in PAPER["table2"].items())
-        + " ml.",
-        "",
-    ]
+    out += ["", _paper_line("Paper 000's Table II", PAPER["table2"]), ""]
     out += [
         "## Table III: novel containers, M0 and after batch GiP",
         "",
