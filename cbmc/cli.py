@@ -199,6 +199,10 @@ def _demos_features(args: argparse.Namespace) -> int:
 def _demos_generate(args: argparse.Namespace) -> int:
     from cbmc.runner.demonstrations import PARTICIPANTS, generate
 
+    if args.protocol == "turntable":
+        return _demos_turntable(args)
+    if args.tasks is not None:
+        raise CbmcError("--tasks applies to --protocol turntable only")
     if args.participants > len(PARTICIPANTS):
         raise CbmcError(
             f"--participants {args.participants}: there are {len(PARTICIPANTS)} modelled "
@@ -211,6 +215,16 @@ def _demos_generate(args: argparse.Namespace) -> int:
         )
     )
     print(f"{count} demonstrations added to {args.out}")
+    return 0
+
+
+def _demos_turntable(args: argparse.Namespace) -> int:
+    from cbmc.runner.turntable_demos import generate_turntable
+
+    if args.out.suffix != ".csv":
+        raise CbmcError(f"--out {args.out}: the turntable protocol writes a CSV table (FILE.csv)")
+    count = generate_turntable(args.out, args.tasks or 75, args.seed, args.workers)
+    print(f"{count} pours -> {args.out}")
     return 0
 
 
@@ -356,10 +370,29 @@ def _practice(args: argparse.Namespace) -> int:
     return 0
 
 
+def _evaluate_svm(args: argparse.Namespace) -> int:
+    from cbmc.runner.evaluation.svm import evaluate_svm
+
+    summary = evaluate_svm(
+        args.out,
+        tasks=8 if args.episodes is None else args.episodes,
+        tries=args.tries,
+        workers=args.workers,
+        executor=args.executor,
+        seed=args.seed,
+        table=args.table,
+        frame=args.frame,
+    )
+    failed = len(summary["tasks_failed"])
+    return _campaign_report(args, "svm.md", failed, "tasks", summary["headline"])
+
+
 def _evaluate(args: argparse.Namespace) -> int:
 
     if args.learner == "lstm":
         return _evaluate_lstm(args)
+    if args.learner == "svm":
+        return _evaluate_svm(args)
     if args.learner in STREAMED_LEARNERS:
         return _evaluate_drinks(args)
     from cbmc.runner.evaluation.evaluate import evaluate
@@ -516,16 +549,26 @@ def build_parser() -> argparse.ArgumentParser:
     )
     generate.add_argument(
         "--protocol",
-        choices=("paper002", "glass", "drinks"),
+        choices=("paper002", "glass", "drinks", "turntable"),
         default="paper002",
         help="paper002: onto the maker (6 participants x 30); glass: water into the glass on "
         "the scale from the 9 training containers, 288 pours (papers 000 and 004); drinks: "
-        "paper 004's four 100 ml drinks in a row, each in a fresh glass (18 sequences)",
+        "paper 004's four 100 ml drinks in a row, each in a fresh glass (18 sequences); "
+        "turntable: paper 003's pours onto the moving maker, failures kept with the "
+        "parameter each demonstrator would change, up to 3 pours per task (a CSV table)",
+    )
+    generate.add_argument(
+        "--tasks",
+        type=arguments.count,
+        default=None,
+        help="turntable: how many tasks (default 75)",
     )
     generate.add_argument(
         "--participants", type=arguments.count, default=6, help="how many of the 6 (1-6)"
     )
-    generate.add_argument("--out", required=True, metavar="FILE.h5", type=arguments.output_file)
+    generate.add_argument(
+        "--out", required=True, metavar="FILE.h5|FILE.csv", type=arguments.output_file
+    )
     generate.add_argument("--seed", type=arguments.seed, default=0)
     generate.add_argument("--workers", type=arguments.count, default=1)
     generate.set_defaults(run=_demos_generate)
@@ -570,10 +613,11 @@ def build_parser() -> argparse.ArgumentParser:
         "evaluate",
         help="a paper's evaluation as a resumable campaign: rf (paper 002: Table II/III, "
         "Fig. 3), phmm / hmm-gmr (paper 004: four drinks in a row into the glass), lstm "
-        "(paper 000: single pours, constant-velocity baselines, GiP)",
+        "(paper 000: single pours, constant-velocity baselines, GiP), svm (paper 003: SVM "
+        "search and failure refinement onto the turntable, against the random forest)",
     )
     evaluate.add_argument(
-        "--learner", default="rf", choices=[*CAMPAIGN_LEARNERS, *STREAMED_CAMPAIGNS]
+        "--learner", default="rf", choices=[*CAMPAIGN_LEARNERS, *STREAMED_CAMPAIGNS, "svm"]
     )
     evaluate.add_argument(
         "--conditions",
@@ -586,7 +630,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="per condition (default 200); for phmm / hmm-gmr: four-drink sequences per "
         "learner (default 25), plus one on an unseen container; for lstm: pours per "
-        "container and model (default 15)",
+        "container and model (default 15); for svm: tasks per table speed (default 8)",
+    )
+    evaluate.add_argument(
+        "--tries",
+        type=arguments.count,
+        default=3,
+        help="svm: pours per task at most, the first and the refined ones",
     )
     evaluate.add_argument(
         "--practice",

@@ -1,8 +1,8 @@
 """The shipped data of cbmc, installed as package data (``cbmc.data``).
 
-This folder holds files only; ``demos_table()``, ``sequence_set()`` and ``drinks_set()``
-tell code where the default demonstration feature table and the sequence data sets are
-installed, wherever cbmc was installed from.
+This folder holds files only; ``demos_table()``, ``sequence_set()``, ``drinks_set()`` and
+``turntable_table()`` tell code where the default demonstration feature tables and the
+sequence data sets are installed, wherever cbmc was installed from.
 """
 
 from __future__ import annotations
@@ -27,3 +27,10 @@ def demos_table() -> Path:
     """The default demonstration feature table, ``demos.csv`` (see this folder's README)."""
     # pip installs wheels unpacked, so the resource is a file on disk
     return Path(str(files(__name__) / "demos.csv"))
+
+
+def turntable_table() -> Path:
+    """Paper 003's demonstrations onto the turntable, ``turntable.csv``: a row per pour,
+    successes and failures with their penalties and the parameter the demonstrator would
+    change (this folder's README; ``cbmc.runner.turntable_demos.read_rows``)."""
+    return Path(str(files(__name__) / "turntable.csv"))

@@ -10,7 +10,9 @@ density), the bounds the command becomes (``cbmc.learners.tilt_stream.TiltStream
 pour's end: done once the commanded tilt has passed ``pour_tilt_rad`` and come back within
 ``done_tilt_rad`` of upright (the phase's wait then ends it). A subclass gives the rule,
 ``command(tilt_rad, volume_ml) -> omega`` [rad/s], and ``begin_pour()`` to reset its state.
-A broken sample (NaN) holds the last values. Plain floats.
+A broken sample (NaN) holds the last values. A skill that pours by time and tilt alone
+(``uses_scale = False``: paper 003's tilt profile onto the turntable, where no scale is)
+gets NaN for the volume and runs in scenes without one. Plain floats.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ class ScaleTiltSkill:
     """Base of the tilt-and-scale pouring skills (see the module)."""
 
     rate_hz: float
+    uses_scale: bool = True
 
     def __init__(
         self,
@@ -51,8 +54,9 @@ class ScaleTiltSkill:
         lip_short_m: float = 0.025,
         pour_tilt_rad: float = math.radians(10.0),
         done_tilt_rad: float = math.radians(3.0),
+        target: str = "glass",
     ) -> None:
-        self.channel, self.rate_hz = channel, rate_hz
+        self.channel, self.rate_hz, self.target = channel, rate_hz, target
         self.tolerance_m, self.rate_margin_rad_s, self.lip_short_m = (
             tolerance_m,
             rate_margin_rad_s,
@@ -91,6 +95,7 @@ class ScaleTiltSkill:
             self.tolerance_m,
             self.rate_margin_rad_s,
             self.lip_short_m,
+            self.target,
         )
         self._phase = name if self._stream.begin(name, streamed, self.channel) else None
         self._tare_kg: float | None = None
@@ -102,7 +107,7 @@ class ScaleTiltSkill:
             return {}
         rotation = np.asarray(sensor(sensors, "cup_rotation"), dtype=float)
         axis = rotation[:, 2].tolist()
-        scale = sensor(sensors, "scale_kg")
+        scale = sensor(sensors, "scale_kg") if self.uses_scale else 0.0
         scale_kg = math.nan if scale is None else float(scale)
         if not (math.isfinite(sum(axis)) and math.isfinite(scale_kg)):
             return {}  # a broken sample: hold the last values
@@ -110,7 +115,11 @@ class ScaleTiltSkill:
         if self._tare_kg is None:
             self._tare_kg = scale_kg
         tilt = math.acos(min(max(axis[2], -1.0), 1.0))
-        volume = (scale_kg - self._tare_kg) / self.context_["density_kg_m3"] * 1e6
+        volume = (
+            (scale_kg - self._tare_kg) / self.context_["density_kg_m3"] * 1e6
+            if self.uses_scale
+            else math.nan
+        )
         omega = float(self.command(tilt, volume))
         if not math.isfinite(omega):
             omega = 0.0  # a rule that breaks holds the tilt

@@ -4,8 +4,10 @@ the refinement rules learned from how demonstrators recovered from failures (Alg
 
 A state is one row of numbers: the context (paper 003: the amount to pour p, the table's
 speed v, the fill f), held fixed in a search, and the parameters the robot chooses (alpha,
-omega, t_p, alpha_f). Everything works on plain arrays; the pouring scene's demonstrations
-and runner come with issue 17's turntable (not yet built).
+omega, t_p, alpha_f). The classes below work on plain arrays; ``SVMSearch`` puts them
+together on the turntable's demonstrations (``data/turntable.csv``, rows as
+``cbmc.runner.turntable_demos.read_rows`` gives them): ``plan(context)`` is Algorithm 1,
+``refine(state, penalty)`` Algorithm 2, for the retry loop of ``cbmc evaluate --learner svm``.
 
 - ``QuadraticSVM``: scikit-learn's ``SVC(kernel="poly", degree=2)`` on standardised states,
   C, gamma and coef0 chosen by 10-fold cross-validation (paper 003: degree 2 chosen that
@@ -23,8 +25,8 @@ and runner come with issue 17's turntable (not yet built).
   demonstrator said they would change, the smallest change that the classifier calls a
   success (a line search), normalised by the parameter's value; per parameter a straight
   line of that change against the signed penalty (over-pour +, under-pour -). ``refine``
-  takes the failed demonstration nearest to a failed try, its parameter, and changes it by
-  the line's value at the try's penalty.
+  takes the failed demonstration nearest to a failed try (in standardised units), its
+  parameter, and changes it by the line's value at the try's penalty.
 """
 
 from __future__ import annotations
@@ -110,18 +112,22 @@ def search_parameters(
     context: Sequence[float],
     levels: int = 10,
     steps: int = 50,
-) -> np.ndarray | None:
+) -> np.ndarray:
     """Algorithm 1: the parameters (the state's columns after the context) for ``context``
-    (its first columns); None if no candidate is classified a success."""
+    (its first columns). Where no candidate is classified a success (a context the
+    demonstrations' successes did not reach), the candidates of the largest decision value
+    (the nearest the boundary, 1 % of the grid) go on in their place."""
     x, ok = np.asarray(states, dtype=float), np.asarray(success).astype(bool)
     k = len(context)
     lo, hi = x[:, k:].min(axis=0), x[:, k:].max(axis=0)
     axes = [np.linspace(a, b, levels) for a, b in zip(lo, hi, strict=True)]
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(lo))
     candidates = np.column_stack([np.tile(context, (len(grid), 1)), grid])
-    candidates = candidates[svm.success(candidates)]
-    if not len(candidates):
-        return None
+    decision = svm.decision(candidates)
+    if (decision > 0.0).any():
+        candidates = candidates[decision > 0.0]
+    else:
+        candidates = candidates[np.argsort(decision)[-max(1, len(candidates) // 100) :]]
     w = distance_weights(x, ok)
     good = x[ok]
     nearest = good[np.argmin(_distances(candidates, good, w), axis=1)]  # s' of each s
@@ -129,7 +135,10 @@ def search_parameters(
     target[:, :k] = context  # the line keeps the context
     gammas = np.linspace(1.0, 0.0, steps + 1)  # from s' back to s: the first success found
     line = candidates[None] + gammas[:, None, None] * (target - candidates)[None]
-    first = np.argmax(svm.success(line), axis=0)  # s itself (gamma 0) is a success
+    # the first success from s' on (s itself, gamma 0, is one); for fallback candidates the
+    # first state at least as near the boundary as s
+    level = np.minimum(svm.decision(candidates), 0.0)
+    first = np.argmax(svm.decision(line) >= level[None], axis=0)
     found = line[first, np.arange(len(candidates))]  # s'' per candidate
     best = int(np.argmin(_distances(found, x, w).min(axis=1)))
     return found[best, k:]
@@ -163,7 +172,7 @@ class RefinementRules:
         points: dict[int, list[tuple[float, float]]] = {}
         for state, penalty, j in zip(self.failures_, penalties, self.chosen_, strict=True):
             change = self._smallest_change(state, int(j), bounds)
-            if change is not None and abs(state[j]) > 1e-12:
+            if abs(state[j]) > 1e-12:
                 points.setdefault(int(j), []).append((float(penalty), change / state[j]))
         self.lines_ = {}
         for j, pts in points.items():
@@ -176,15 +185,16 @@ class RefinementRules:
 
     def _smallest_change(
         self, state: np.ndarray, j: int, bounds: tuple[np.ndarray, np.ndarray]
-    ) -> float | None:
-        """The smallest change of column j (either way) that the classifier calls success."""
+    ) -> float:
+        """The smallest change of column j (either way) that the classifier calls success; where
+        it calls none on the line, the change to the line's largest decision value."""
         values = np.linspace(bounds[0][j], bounds[1][j], self.steps + 1)
         tries = np.tile(state, (len(values), 1))
         tries[:, j] = values
-        ok = self.svm.success(tries)
-        if not ok.any():
-            return None
-        changes = values[ok] - state[j]
+        decision = self.svm.decision(tries)
+        if not (decision > 0.0).any():
+            return float(values[np.argmax(decision)] - state[j])
+        changes = values[decision > 0.0] - state[j]
         return float(changes[np.argmin(np.abs(changes))])
 
     def refine(self, state: np.ndarray, penalty: float) -> np.ndarray:
@@ -194,9 +204,69 @@ class RefinementRules:
         usable = np.isin(self.chosen_, list(self.lines_))
         if not usable.any():
             return state.copy()
-        distances = np.linalg.norm(self.failures_[usable] - state, axis=1)
+        scale = self.svm.scale_  # in the classifier's standardised units
+        distances = np.linalg.norm((self.failures_[usable] - state) / scale, axis=1)
         j = int(self.chosen_[usable][np.argmin(distances)])
         slope, offset = self.lines_[j]
         out = state.copy()
         out[j] = state[j] * (1.0 + slope * penalty + offset)
         return out
+
+
+class SVMSearch:
+    """Paper 003's learner on a demonstration table: the classifier over every pour, the
+    search of Algorithm 1 and the rules of Algorithm 2 (see the module).
+
+    ``fit(rows, context, parameters)``: rows with the ``context`` and ``parameters``
+    columns, ``success`` (bool), ``penalty_ml`` (signed) and ``changed`` (the parameter the
+    demonstrator named after a failure, "" otherwise)."""
+
+    def __init__(self, levels: int = 10, seed: int = 0) -> None:
+        self.levels, self.seed = levels, seed
+
+    def fit(
+        self,
+        rows: Sequence[dict[str, Any]],
+        context: Sequence[str],
+        parameters: Sequence[str],
+    ) -> SVMSearch:
+        self.context_, self.parameters_ = tuple(context), tuple(parameters)
+        columns = (*self.context_, *self.parameters_)
+        self.states_ = np.array([[float(r[c]) for c in columns] for r in rows], dtype=float)
+        self.success_ = np.array([bool(r["success"]) for r in rows])
+        self.svm_ = QuadraticSVM(seed=self.seed).fit(self.states_, self.success_)
+        failed = [i for i, r in enumerate(rows) if not r["success"] and r["changed"]]
+        unknown = {rows[i]["changed"] for i in failed} - set(self.parameters_)
+        if unknown:
+            raise ValueError(f"a changed parameter is not a parameter: {sorted(unknown)}")
+        bounds = (self.states_.min(axis=0), self.states_.max(axis=0))
+        self.rules_ = RefinementRules(self.svm_).fit(
+            self.states_[failed],
+            np.array([float(rows[i]["penalty_ml"]) for i in failed]),
+            [len(self.context_) + self.parameters_.index(rows[i]["changed"]) for i in failed],
+            bounds,
+        )
+        return self
+
+    def plan(self, context: Sequence[float]) -> np.ndarray:
+        """Algorithm 1: the parameters for ``context``."""
+        return search_parameters(
+            self.svm_, self.states_, self.success_, context, levels=self.levels
+        )
+
+    def refine(self, state: Sequence[float], penalty_ml: float) -> np.ndarray:
+        """Algorithm 2: the next try's parameters after a failed ``state`` (context and
+        parameters) with the signed penalty the robot measured."""
+        return self.rules_.refine(np.asarray(state, dtype=float), penalty_ml)[len(self.context_) :]
+
+    def fit_report(self) -> list[dict[str, Any]]:
+        names = (*self.context_, *self.parameters_)
+        lines = {names[j]: [float(v) for v in line] for j, line in self.rules_.lines_.items()}
+        return [
+            {
+                **self.svm_.fit_report()[0],
+                "demonstrations": len(self.success_),
+                "successes": int(self.success_.sum()),
+                "refinement_lines": lines,  # [slope per ml, offset] of the relative change
+            }
+        ]

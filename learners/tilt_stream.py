@@ -7,9 +7,10 @@ becomes in the QP: the commanded tilt alpha is omega integrated (0 .. ``MAX_TILT
 
 - the tilt rows (``cup-top-behind-bottom``, ``cup-top-above-bottom``: the cup's axis times
   its height h) = h (sin alpha, cos alpha) +- ``tolerance_m``;
-- the lip rows (``cup-bottom-behind-glass``, ``cup-bottom-left-glass``): the cup's bottom
-  placed so that its lip, the rim's lowest point, stays ``lip_short_m`` short of the
-  glass's centre along the direction the cup leans, as the demonstrators held it
+- the lip rows (``cup-bottom-behind-<target>``, ``cup-bottom-left-<target>``; the target
+  is the glass unless told, ``maker`` in paper 003's turntable frame): the
+  cup's bottom placed so that its lip, the rim's lowest point, stays ``lip_short_m`` short
+  of the target's centre along the direction the cup leans, as the demonstrators held it
   (``cbmc.robots.demonstrator``). From the cup's measured axis a (kinematics): u = the
   direction of a_xy + (sin 10 deg, 0) (a cup near upright: toward the glass, the frame's
   tilt direction), bottom - glass = -(lip_short_m + r cos alpha) u - h a_xy. (Near its
@@ -32,9 +33,15 @@ from cbmc.learners.base import StreamedValue
 
 MAX_TILT_RAD = math.radians(150.0)
 TILT_ROWS = ("cup-top-behind-bottom", "cup-top-above-bottom")
-LIP_ROWS = ("cup-bottom-behind-glass", "cup-bottom-left-glass")
-ROWS = (*TILT_ROWS, *LIP_ROWS, "min-rot-velocity", "max-rot-velocity", "wait")
-"""The parameters a pouring phase may stream, in the order ``values`` gives them."""
+
+
+def stream_rows(target: str = "glass") -> tuple[str, ...]:
+    """The parameters a pouring phase over ``target`` may stream, in the order ``values``
+    gives them: the tilt rows, the lip rows, the rotational velocity limits, the wait."""
+    lip = (f"cup-bottom-behind-{target}", f"cup-bottom-left-{target}")
+    return (*TILT_ROWS, *lip, "min-rot-velocity", "max-rot-velocity", "wait")
+
+
 HOLD_WAIT_S = 3600.0  # the wait while a pour runs: the phase cannot end by converging
 DONE_WAIT_S = 0.2  # the wait once the learner is done: the phase ends when the cup is still
 LEAN_PRIOR = (math.sin(math.radians(10.0)), 0.0)
@@ -52,11 +59,13 @@ class TiltStream:
         tolerance_m: float = 0.002,
         rate_margin_rad_s: float = 0.2,
         lip_short_m: float = 0.025,
+        target: str = "glass",
     ) -> None:
         self.height_m, self.lip_radius_m = height_m, lip_radius_m
+        self.rows = stream_rows(target)
         self.tolerance_m, self.rate_margin_rad_s = tolerance_m, rate_margin_rad_s
         self.lip_short_m = lip_short_m
-        self.keys: tuple[str | None, ...] = (None,) * len(ROWS)
+        self.keys: tuple[str | None, ...] = (None,) * len(self.rows)
         self.alpha_rad, self.omega_rad_s = 0.0, 0.0
         self.axis = [0.0, 0.0, 1.0]
         self.done = False
@@ -65,7 +74,7 @@ class TiltStream:
         """A phase begins: upright, nothing commanded yet. True if it streams parameters on
         ``channel`` (a pouring phase); its parameters are then the ones ``values`` gives."""
         mine = {p for p, ch in streamed.items() if ch == channel}
-        self.keys = tuple(f"{name}/{row}" if f"{name}/{row}" in mine else None for row in ROWS)
+        self.keys = tuple(f"{name}/{row}" if f"{name}/{row}" in mine else None for row in self.rows)
         self.alpha_rad, self.omega_rad_s, self.done = 0.0, 0.0, False
         self.axis = [0.0, 0.0, 1.0]
         return bool(mine)

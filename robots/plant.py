@@ -262,6 +262,16 @@ class PouringPlant:
             self._twist_step = self._steps
         return self._twist
 
+    def target_velocity(self) -> np.ndarray:
+        """[m/s] the linear velocity of the target frame's origin in world axes (zero for a
+        target fixed to the world): the rate a relative position to the target changes by
+        when the cup stands still (a vision system tracking the turntable measures it)."""
+        if not self._target_moves:
+            return np.zeros(3)
+        omega_v = np.empty(6)
+        mujoco.mj_objectVelocity(self.model, self.data, _SITE, self._target_site, omega_v, 0)
+        return omega_v[3:].copy()
+
     def target_pose(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.data
         return (

@@ -386,8 +386,10 @@ def test_the_turntable_carries_the_maker_round_and_what_rests_on_it_is_poured():
 
 def test_the_controller_follows_the_turning_maker():
     """The target's pose is observed every cycle: in phase 1 of pour.yaml the cup keeps its
-    place behind the maker while the maker moves (it cannot stand still, so the phase does
-    not converge: a moving target needs its own end condition)."""
+    place behind the maker while the maker moves. The phase does not converge: still
+    relative to the maker (the loop's reference velocity), the cup's yaw still turns with
+    the arm faster than pour.yaml's delta-omega of 0.02 rad/s (pour-turntable.yaml allows
+    0.1: tests/test_turntable.py)."""
     config = SceneConfig(kind="turntable", fill=0.2, cup_xy=(0.45, -0.2))
     frame = load_motion_frame(POUR).bind({}, use_defaults=True)
     offsets = []

@@ -209,6 +209,7 @@ def run_episode(
         learners=learners,
         on_step=on_step,
         recorder=recorder,
+        reference_velocity=plant.target_velocity if plant.target_moves else None,
     )
     return EpisodeResult(
         config=config,

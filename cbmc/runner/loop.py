@@ -125,11 +125,16 @@ def run_loop(
     learners: Sequence[Any] = (),
     on_step: Callable[[Any], None] | None = None,
     recorder: Callable[[Any, np.ndarray], None] | None = None,
+    reference_velocity: Callable[[], np.ndarray] | None = None,
 ) -> LoopOutcome:
     """Run ``sequencer``'s phases (or any ``Commander``) on ``plant`` until they are done or
     ``max_time_s`` [s] has passed, then hold still for ``settle_s``. ``frames``: the poses of
     the scene's fixed frames the phases refer to. After every step: ``recorder(plant,
-    command)`` (an episode recording), then ``on_step(plant)`` (video, progress)."""
+    command)`` (an episode recording), then ``on_step(plant)`` (video, progress).
+    ``reference_velocity()``: the velocity [m/s] of a moving frame the phases' positions are
+    relative to (the turntable's maker), subtracted from the cup's before the sequencer's
+    end test: paper 002's Algorithm 1 waits for the controlled object to stand still, which
+    over a moving target means still relative to it (d/dt (p_cup - p_target) = 0)."""
     zero = np.zeros_like(plant.sensors().q)
     streamed = StreamedLearners(learners, plant.dt) if learners else None
     fired: frozenset[str] = frozenset()
@@ -139,7 +144,11 @@ def run_loop(
         events = plant.events.new_events()
         if fired:
             events = events | fired
-        c_dot, _ = sequencer.step(Observation(sensors.q, frames), sensors.cup_twist, events)
+        twist = sensors.cup_twist
+        if reference_velocity is not None:
+            twist = twist.copy()
+            twist[:3] -= reference_velocity()
+        c_dot, _ = sequencer.step(Observation(sensors.q, frames), twist, events)
         if sequencer.done:
             break
         plant.step(c_dot)

@@ -1,0 +1,293 @@
+"""Paper 003's evaluation on the turntable: the SVM search with failure refinement against
+paper 002's random forest trained on the successes only, on the same tasks.
+
+Per table speed of ``SPEEDS`` (rad/s) ``tasks`` tasks no demonstration had: p and the fill
+drawn as the demonstrations drew them (``cbmc.runner.turntable_demos``), on another seed.
+
+- ``svm``: ``cbmc.learners.svm_search.SVMSearch`` fitted on every demonstration (successes
+  and failures). First try: Algorithm 1's parameters. After a try the robot judges by its
+  sensors (the wrist F/T's volume out of the cup against p, and whether the window cut the
+  pour: ``PourOutcome.sensed_penalty_ml``); if it judges a failure it refines by Algorithm
+  2 with that penalty and tries again, up to ``tries`` pours (paper 003 stopped after one
+  refinement and names repeating it as future work).
+- ``rf``: ``RandomForestBounds`` (paper 002's learner: 100 trees, R^2_adj rule) on the
+  successful demonstrations, context (p, v, f) -> each parameter; the try pours the centre
+  of its bounds. One try (it has no rule for a failure).
+
+Every try is a fresh pour of the same task (the cup refilled, a new scene seed); success is
+judged from the particles (``cbmc.runner.turntable.score``). Resumable: a ledger line per
+task and learner.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cbmc.errors import CbmcError
+from cbmc.learners.base import atomic_path
+from cbmc.learners.tilt_profile import PARAMETERS, TiltProfile
+from cbmc.runner.evaluation.campaign import (
+    campaign_lock,
+    keep_settings,
+    read_errors,
+    run_resumable,
+)
+from cbmc.runner.turntable import CONTEXT, TurntableTask, default_frame, run_turntable_pour
+from cbmc.runner.turntable_demos import FILL_RANGE, P_RANGE_ML, read_rows
+
+SPEEDS = (0.2, 0.3, 0.4)
+"""The table speeds of the evaluation [rad/s] (the demonstrations: 0.15-0.45)."""
+LEARNERS = ("svm", "rf")
+
+
+class SuccessForest:
+    """Paper 002's random forest on the successful demonstrations only: context (p, v, f)
+    -> each of the four parameters; a plan is the centre of its bounds."""
+
+    def fit(self, rows: Sequence[dict[str, Any]]) -> SuccessForest:
+        from cbmc.learners.random_forest import RandomForestBounds
+        from cbmc.learners.table import FeatureTable
+
+        good = [r for r in rows if r["success"]]
+        table = FeatureTable(
+            CONTEXT,
+            PARAMETERS,
+            np.array([[r[c] for c in CONTEXT] for r in good], dtype=float),
+            np.array([[r[c] for c in PARAMETERS] for r in good], dtype=float),
+        )
+        self.forest_ = RandomForestBounds().fit(table)
+        return self
+
+    def plan(self, context: Sequence[float]) -> np.ndarray:
+        bounds = self.forest_.predict_bounds(dict(zip(CONTEXT, context, strict=True)))
+        return np.array([0.5 * (bounds[p][0] + bounds[p][1]) for p in PARAMETERS])
+
+    def fit_report(self) -> list[dict[str, Any]]:
+        return self.forest_.fit_report()
+
+
+def fit_planners(table: Path) -> dict[str, Any]:
+    """Both learners fitted on the demonstration table."""
+    from cbmc.learners.svm_search import SVMSearch
+
+    try:
+        rows = read_rows(table)
+    except ValueError as exc:
+        raise CbmcError(str(exc)) from None
+    return {"svm": SVMSearch().fit(rows, CONTEXT, PARAMETERS), "rf": SuccessForest().fit(rows)}
+
+
+def eval_task(seed: int, speed_index: int, index: int) -> TurntableTask:
+    """Task ``index`` at ``SPEEDS[speed_index]``: p and the fill drawn as the
+    demonstrations', on the evaluation's own stream."""
+    rng = np.random.default_rng([seed, speed_index, index, 17])
+    return TurntableTask(
+        p_ml=round(float(rng.uniform(*P_RANGE_ML)), 1),
+        v_rad_s=SPEEDS[speed_index],
+        fill=round(float(rng.uniform(*FILL_RANGE)), 3),
+        seed=1_000_000 + seed * 10_000 + speed_index * 1000 + index,
+    )
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One task for one learner."""
+
+    learner: str
+    speed_index: int
+    index: int
+    task: TurntableTask
+    tries: int
+    planners: str  # the joblib file of the fitted planners
+    frame: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.learner}-v{self.task.v_rad_s:.2f}-{self.index:03d}"
+
+
+def run_trial(spec: TrialSpec) -> dict[str, Any]:
+    """The tries of one task (see the module): {"name", "line"} or {"name", "error"}."""
+    import joblib
+
+    from cbmc.motion_frame import load_motion_frame
+
+    try:
+        planner = joblib.load(spec.planners)[spec.learner]
+        frame = load_motion_frame(spec.frame).bind({}, use_defaults=True)
+        task, context = spec.task, spec.task.context()
+        params = planner.plan(context)
+        tries: list[dict[str, Any]] = []
+        for k in range(spec.tries if spec.learner == "svm" else 1):
+            if params is None:
+                break  # Algorithm 1 found no state the classifier calls a success
+            profile = TiltProfile.of(params)
+            tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + k)
+            outcome = run_turntable_pour(frame, tried, profile)
+            sensed = outcome.sensed_penalty_ml(task.p_ml)
+            tries.append({**profile.to_dict(), **outcome.to_dict(), "sensed_penalty_ml": sensed})
+            if sensed == 0.0 or spec.learner != "svm":
+                break
+            params = planner.refine([*context, *profile.array()], sensed)
+        line = {
+            "condition": spec.name,
+            "learner": spec.learner,
+            "speed_rad_s": task.v_rad_s,
+            "index": spec.index,
+            "p_ml": task.p_ml,
+            "fill": task.fill,
+            "f_ml": task.f_ml,
+            "planned": params is not None or bool(tries),
+            "tries": tries,
+            "wall_time_s": round(sum(t["wall_time_s"] for t in tries), 2),
+        }
+        return {"name": spec.name, "line": line}
+    except Exception:  # a task that breaks must not take the campaign with it
+        return {"name": spec.name, "error": traceback.format_exc()}
+
+
+def _rate(hits: int, n: int) -> float | None:
+    return round(hits / n, 4) if n else None
+
+
+def task_stats(lines: Sequence[dict[str, Any]], tries: int) -> dict[str, Any]:
+    """First-try success, success within ``tries`` pours, the pours the robot made, how
+    often its sensors misjudged a pour, the first try's mean |penalty| [ml]."""
+    first = [bool(line["tries"]) and line["tries"][0]["success"] for line in lines]
+    within = [any(t["success"] for t in line["tries"][:tries]) for line in lines]
+    made = [len(line["tries"]) for line in lines]
+    pours = [t for line in lines for t in line["tries"]]
+    misjudged = sum((t["sensed_penalty_ml"] == 0.0) != t["success"] for t in pours)
+    penalty = [abs(line["tries"][0]["penalty_ml"]) for line in lines if line["tries"]]
+    return {
+        "tasks": len(lines),
+        "first_try_success_rate": _rate(sum(first), len(lines)),
+        "success_rate_within_tries": _rate(sum(within), len(lines)),
+        "mean_tries": round(float(np.mean(made)), 3) if made else None,
+        "pours": len(pours),
+        "pours_misjudged_by_sensors": int(misjudged),
+        "cut_short_pours": int(sum(t["cut_short"] for t in pours)),
+        "spilled_pours": int(sum(t["spilled_ml"] > 0.0 for t in pours)),
+        "first_try_mean_abs_penalty_ml": round(float(np.mean(penalty)), 2) if penalty else None,
+        "unplanned_tasks": int(sum(not line["planned"] for line in lines)),
+    }
+
+
+def summarise(lines: Sequence[dict[str, Any]], tries: int) -> dict[str, Any]:
+    out: dict[str, Any] = {"by_learner": {}}
+    for learner in LEARNERS:
+        mine = [line for line in lines if line["learner"] == learner]
+        speeds = sorted({line["speed_rad_s"] for line in mine})
+        out["by_learner"][learner] = {
+            "all": task_stats(mine, tries),
+            "by_speed": {
+                f"{v:.2f}": task_stats([x for x in mine if x["speed_rad_s"] == v], tries)
+                for v in speeds
+            },
+        }
+    return out
+
+
+def svm_markdown(summary: dict[str, Any]) -> str:
+    """The table per table speed for both learners."""
+    tries = summary["settings"]["tries"]
+    rows = [
+        f"| learner | table speed [rad/s] | tasks | first-try success | success within {tries} "
+        "tries | mean tries | first try mean abs penalty [ml] | cut short pours | "
+        "pours misjudged by sensors |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for learner, block in summary["by_learner"].items():
+        for label, s in [*block["by_speed"].items(), ("all", block["all"])]:
+            rows.append(
+                f"| {learner} | {label} | {s['tasks']} | {s['first_try_success_rate']} | "
+                f"{s['success_rate_within_tries']} | {s['mean_tries']} | "
+                f"{s['first_try_mean_abs_penalty_ml']} | {s['cut_short_pours']} | "
+                f"{s['pours_misjudged_by_sensors']} |"
+            )
+    return "\n".join(rows) + "\n"
+
+
+def evaluate_svm(
+    out: str | Path,
+    tasks: int = 8,
+    tries: int = 3,
+    workers: int = 1,
+    executor: str = "process",
+    seed: int = 1,
+    table: str | Path | None = None,
+    frame: str | Path | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``svm.md``."""
+    import joblib
+
+    from cbmc.data import turntable_table
+
+    if tasks < 1 or tries < 1 or workers < 1:
+        raise CbmcError(f"--episodes ({tasks}), --tries ({tries}), --workers must be >= 1")
+    out = Path(out)
+    table, frame = Path(table or turntable_table()), Path(frame or default_frame())
+    settings = {
+        "tasks_per_speed": tasks,
+        "speeds_rad_s": list(SPEEDS),
+        "tries": tries,
+        "seed": seed,
+        "table": str(table),
+        "frame": str(frame),
+    }
+    ledger, errors = out / "episodes.jsonl", out / "errors.jsonl"
+    with campaign_lock(out):
+        keep_settings(out, settings)
+        path = out / "learners" / "planners.joblib"
+        if not path.exists():
+            planners = fit_planners(table)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            with atomic_path(path) as tmp:
+                joblib.dump(planners, tmp, compress=3)
+        planners = joblib.load(path)
+        specs = [
+            TrialSpec(learner, s, i, eval_task(seed, s, i), tries, str(path), str(frame))
+            for s in range(len(SPEEDS))
+            for i in range(tasks)
+            for learner in LEARNERS
+        ]
+        started = time.perf_counter()
+        done = run_resumable(specs, ledger, errors, run_trial, workers, executor, progress)
+        lines = [done[s.name] for s in specs if s.name in done]
+        summary: dict[str, Any] = {
+            "made_by": f"cbmc evaluate --learner svm --episodes {tasks} --tries {tries} "
+            f"--seed {seed} --out {out}",
+            "settings": settings,
+            "learners": {name: p.fit_report() for name, p in planners.items()},
+            "tasks_done": len(lines),
+            "tasks_failed": sorted(
+                s.name for s in specs if s.name in read_errors(errors) and s.name not in done
+            ),
+            "run_wall_time_s": round(time.perf_counter() - started, 1),
+            "pours_wall_time_s": round(sum(line["wall_time_s"] for line in lines), 1),
+            **summarise(lines, tries),
+        }
+        svm, rf = summary["by_learner"]["svm"]["all"], summary["by_learner"]["rf"]["all"]
+        summary["headline"] = {
+            "first_try_success_rate": svm["first_try_success_rate"],
+            "success_rate_within_3_tries": task_stats(
+                [line for line in lines if line["learner"] == "svm"], 3
+            )["success_rate_within_tries"],
+            "mean_tries": svm["mean_tries"],
+            "cv_accuracy": round(planners["svm"].svm_.cv_accuracy_, 4),
+            "rf_success_rate": rf["first_try_success_rate"],
+        }
+        with atomic_path(out / "summary.json") as tmp:
+            tmp.write_text(json.dumps(summary, indent=1), encoding="utf-8")
+        with atomic_path(out / "svm.md") as tmp:
+            tmp.write_text(svm_markdown(summary), encoding="utf-8")
+        return summary
