@@ -219,12 +219,15 @@ def _demos_generate(args: argparse.Namespace) -> int:
 
 
 def _demos_turntable(args: argparse.Namespace) -> int:
-    from cbmc.runner.turntable_demos import generate_turntable
+    import json
+
+    from cbmc.runner.turntable_demos import demonstration_stats, generate_turntable, read_rows
 
     if args.out.suffix != ".csv":
         raise CbmcError(f"--out {args.out}: the turntable protocol writes a CSV table (FILE.csv)")
     count = generate_turntable(args.out, args.tasks or 75, args.seed, args.workers)
     print(f"{count} pours -> {args.out}")
+    print(json.dumps(demonstration_stats(read_rows(args.out))))
     return 0
 
 

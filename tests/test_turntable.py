@@ -288,3 +288,21 @@ def test_the_window_cuts_a_pour_too_long_for_a_fast_table():
     assert outcome.pour_ended_by == "event" and outcome.cut_short
     assert outcome.finished and not outcome.success
     assert outcome.sensed_penalty_ml(task.p_ml) < 0.0  # the robot knows it was cut short
+
+
+def test_the_secant_step_aims_the_changed_parameter_at_zero_error():
+    """Two tries that differ in t_p only, 30 ml short then 10 ml over: the next t_p lies
+    where the line through them crosses zero; several changed parameters give no step."""
+    from cbmc.runner.evaluation.svm import secant_step
+
+    class Planner:
+        states_ = np.array([[0, 0, 0, 0.5, 0.5, 0.1, 0.5], [0, 0, 0, 1.5, 1.5, 5.0, 1.5]])
+
+    before = {"alpha_rad": 1.0, "omega_rad_s": 1.0, "pour_time_s": 1.0, "final_tilt_rad": 1.1}
+    last = {**before, "pour_time_s": 2.0}
+    step = secant_step(
+        {**before, "sensed_out_ml": 70.0}, {**last, "sensed_out_ml": 110.0}, 100.0, Planner()
+    )
+    assert step[2] == pytest.approx(1.75) and np.all(step[[0, 1, 3]] == [1.0, 1.0, 1.1])
+    both = {**last, "alpha_rad": 1.2, "sensed_out_ml": 110.0}
+    assert secant_step({**before, "sensed_out_ml": 70.0}, both, 100.0, Planner()) is None

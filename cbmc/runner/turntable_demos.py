@@ -24,7 +24,13 @@ from cbmc.learners.tilt_profile import PARAMETERS, TiltProfile
 from cbmc.robots.containers import container
 from cbmc.robots.level_surface import LevelSurface
 from cbmc.robots.profile_demonstrator import PROFILE_PARTICIPANTS, ProfileDemonstrator
-from cbmc.runner.turntable import CONTEXT, TurntableTask, default_frame, run_turntable_pour
+from cbmc.runner.turntable import (
+    CONTEXT,
+    SPILL_TOLERANCE_ML,
+    TurntableTask,
+    default_frame,
+    run_turntable_pour,
+)
 
 P_RANGE_ML = (80.0, 250.0)
 V_RANGE_RAD_S = (0.15, 0.45)
@@ -120,7 +126,7 @@ def run_demo_task(spec: DemoTask) -> dict[str, Any]:
         if outcome.success:
             break
         row["changed"], choice = who.retry(choice, task.p_ml, outcome.penalty_ml, outcome.cut_short)
-    return {"name": spec.name, "line": {"condition": spec.name, "rows": rows}}
+    return {"name": spec.name, "line": {"name": spec.name, "condition": spec.name, "rows": rows}}
 
 
 def _run(spec: DemoTask) -> dict[str, Any]:
@@ -189,3 +195,33 @@ def read_rows(path: str | Path) -> list[dict[str, Any]]:
             }
         )
     return out
+
+
+def demonstration_stats(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """What a turntable table holds: pours, tasks, successes (first try and within the
+    tries), the failures by kind and the parameters named after them."""
+    tasks: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        tasks.setdefault(row["task"], []).append(row)
+    failed = [r for r in rows if not r["success"]]
+    named: dict[str, int] = {}
+    for r in failed:
+        named[r["changed"]] = named.get(r["changed"], 0) + 1
+    return {
+        "pours": len(rows),
+        "tasks": len(tasks),
+        "successes": sum(r["success"] for r in rows),
+        "failures": len(failed),
+        "first_try_successes": sum(t[0]["success"] for t in tasks.values()),
+        "tasks_succeeded": sum(any(r["success"] for r in t) for t in tasks.values()),
+        "over_pours": sum(r["penalty_ml"] > 0 for r in failed),
+        "under_pours": sum(r["penalty_ml"] < 0 for r in failed),
+        "cut_short": sum(bool(r["cut_short"]) for r in rows),
+        "spilled_over_tolerance": sum(r["spilled_ml"] > SPILL_TOLERANCE_ML for r in rows),
+        "failures_mean_abs_penalty_ml": round(
+            float(np.mean([abs(r["penalty_ml"]) for r in failed])), 2
+        )
+        if failed
+        else None,
+        "changed": dict(sorted(named.items())),
+    }

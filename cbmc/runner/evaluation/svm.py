@@ -10,6 +10,10 @@ drawn as the demonstrations drew them (``cbmc.runner.turntable_demos``), on anot
   pour: ``PourOutcome.sensed_penalty_ml``); if it judges a failure it refines by Algorithm
   2 with that penalty and tries again, up to ``tries`` pours (paper 003 stopped after one
   refinement and names repeating it as future work).
+- ``svm-secant`` (ours, beyond the paper): as ``svm``, but from the third try on the robot
+  learns from its own two last tries: the parameter Algorithm 2 changed between them is
+  set where the line through their sensed errors (volume out - p) crosses zero (a secant
+  step), kept within the demonstrated range; Algorithm 2 again where no such line exists.
 - ``rf``: ``RandomForestBounds`` (paper 002's learner: 100 trees, R^2_adj rule) on the
   successful demonstrations, context (p, v, f) -> each parameter; the try pours the centre
   of its bounds. One try (it has no rule for a failure).
@@ -41,11 +45,12 @@ from cbmc.runner.evaluation.campaign import (
     run_resumable,
 )
 from cbmc.runner.turntable import CONTEXT, TurntableTask, default_frame, run_turntable_pour
-from cbmc.runner.turntable_demos import FILL_RANGE, P_RANGE_ML, read_rows
+from cbmc.runner.turntable_demos import FILL_RANGE, P_RANGE_ML, demonstration_stats, read_rows
 
 SPEEDS = (0.2, 0.3, 0.4)
 """The table speeds of the evaluation [rad/s] (the demonstrations: 0.15-0.45)."""
-LEARNERS = ("svm", "rf")
+LEARNERS = ("svm", "svm-secant", "rf")
+SEARCHES = ("svm", "svm-secant")
 
 
 class SuccessForest:
@@ -121,12 +126,12 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
     from cbmc.motion_frame import load_motion_frame
 
     try:
-        planner = joblib.load(spec.planners)[spec.learner]
+        planner = joblib.load(spec.planners)["svm" if spec.learner in SEARCHES else "rf"]
         frame = load_motion_frame(spec.frame).bind({}, use_defaults=True)
         task, context = spec.task, spec.task.context()
         params = planner.plan(context)
         tries: list[dict[str, Any]] = []
-        for k in range(spec.tries if spec.learner == "svm" else 1):
+        for k in range(spec.tries if spec.learner in SEARCHES else 1):
             if params is None:
                 break  # Algorithm 1 found no state the classifier calls a success
             profile = TiltProfile.of(params)
@@ -134,10 +139,13 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
             outcome = run_turntable_pour(frame, tried, profile)
             sensed = outcome.sensed_penalty_ml(task.p_ml)
             tries.append({**profile.to_dict(), **outcome.to_dict(), "sensed_penalty_ml": sensed})
-            if sensed == 0.0 or spec.learner != "svm":
+            if sensed == 0.0 or spec.learner not in SEARCHES:
                 break
             params = planner.refine([*context, *profile.array()], sensed)
+            if spec.learner == "svm-secant" and len(tries) >= 2:
+                params = secant_step(tries[-2], tries[-1], task.p_ml, planner) or params
         line = {
+            "name": spec.name,
             "condition": spec.name,
             "learner": spec.learner,
             "speed_rad_s": task.v_rad_s,
@@ -152,6 +160,26 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         return {"name": spec.name, "line": line}
     except Exception:  # a task that breaks must not take the campaign with it
         return {"name": spec.name, "error": traceback.format_exc()}
+
+
+def secant_step(
+    before: dict[str, Any], last: dict[str, Any], p_ml: float, planner: Any
+) -> np.ndarray | None:
+    """The next parameters from two tries that differ in one parameter: that parameter
+    where the line through their sensed errors (sensed out - p [ml]) crosses zero, within
+    the demonstrated range; None if they differ in none or several, or the errors are
+    equal."""
+    x0 = np.array([before[k] for k in PARAMETERS])
+    x1 = np.array([last[k] for k in PARAMETERS])
+    moved = np.flatnonzero(np.abs(x1 - x0) > 1e-9)
+    e0, e1 = before["sensed_out_ml"] - p_ml, last["sensed_out_ml"] - p_ml
+    if len(moved) != 1 or abs(e1 - e0) < 1e-6:
+        return None
+    j = int(moved[0])
+    column = planner.states_[:, len(CONTEXT) + j]
+    out = x1.copy()
+    out[j] = float(np.clip(x1[j] - e1 * (x1[j] - x0[j]) / (e1 - e0), column.min(), column.max()))
+    return out
 
 
 def _rate(hits: int, n: int) -> float | None:
@@ -267,6 +295,7 @@ def evaluate_svm(
             "made_by": f"cbmc evaluate --learner svm --episodes {tasks} --tries {tries} "
             f"--seed {seed} --out {out}",
             "settings": settings,
+            "demonstrations": demonstration_stats(read_rows(table)),
             "learners": {name: p.fit_report() for name, p in planners.items()},
             "tasks_done": len(lines),
             "tasks_failed": sorted(
@@ -277,6 +306,7 @@ def evaluate_svm(
             **summarise(lines, tries),
         }
         svm, rf = summary["by_learner"]["svm"]["all"], summary["by_learner"]["rf"]["all"]
+        secant = summary["by_learner"]["svm-secant"]["all"]
         summary["headline"] = {
             "first_try_success_rate": svm["first_try_success_rate"],
             "success_rate_within_3_tries": task_stats(
@@ -285,6 +315,12 @@ def evaluate_svm(
             "mean_tries": svm["mean_tries"],
             "cv_accuracy": round(planners["svm"].svm_.cv_accuracy_, 4),
             "rf_success_rate": rf["first_try_success_rate"],
+        }
+        summary["headline_secant"] = {
+            "success_rate_within_3_tries": task_stats(
+                [line for line in lines if line["learner"] == "svm-secant"], 3
+            )["success_rate_within_tries"],
+            "mean_tries": secant["mean_tries"],
         }
         with atomic_path(out / "summary.json") as tmp:
             tmp.write_text(json.dumps(summary, indent=1), encoding="utf-8")
