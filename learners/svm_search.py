@@ -172,7 +172,7 @@ class RefinementRules:
         points: dict[int, list[tuple[float, float]]] = {}
         for state, penalty, j in zip(self.failures_, penalties, self.chosen_, strict=True):
             change = self._smallest_change(state, int(j), bounds)
-            if abs(state[j]) > 1e-12:
+            if change is not None and abs(state[j]) > 1e-12:
                 points.setdefault(int(j), []).append((float(penalty), change / state[j]))
         self.lines_ = {}
         for j, pts in points.items():
@@ -185,16 +185,16 @@ class RefinementRules:
 
     def _smallest_change(
         self, state: np.ndarray, j: int, bounds: tuple[np.ndarray, np.ndarray]
-    ) -> float:
-        """The smallest change of column j (either way) that the classifier calls success; where
-        it calls none on the line, the change to the line's largest decision value."""
+    ) -> float | None:
+        """The smallest change of column j (either way) that the classifier calls success
+        (None where it calls none on the line: that demonstration gives no point)."""
         values = np.linspace(bounds[0][j], bounds[1][j], self.steps + 1)
         tries = np.tile(state, (len(values), 1))
         tries[:, j] = values
-        decision = self.svm.decision(tries)
-        if not (decision > 0.0).any():
-            return float(values[np.argmax(decision)] - state[j])
-        changes = values[decision > 0.0] - state[j]
+        ok = self.svm.success(tries)
+        if not ok.any():
+            return None
+        changes = values[ok] - state[j]
         return float(changes[np.argmin(np.abs(changes))])
 
     def refine(self, state: np.ndarray, penalty: float) -> np.ndarray:
@@ -210,6 +210,68 @@ class RefinementRules:
         slope, offset = self.lines_[j]
         out = state.copy()
         out[j] = state[j] * (1.0 + slope * penalty + offset)
+        return out
+
+
+@dataclass
+class RecoveryRules:
+    """Our rule beside Algorithm 2, learned from the demonstrators' own recoveries: for each
+    parameter, how much the outcome [ml] moved per relative change of it when a demonstrator
+    changed it between two pours of a task (least squares through the origin over those
+    pairs: the outcome's sensitivity s_j [ml per unit relative change]). ``refine`` changes
+    the parameter Algorithm 2 would name (the nearest failed demonstration's, among those
+    with ``min_pairs`` pairs whose step of ``max_step`` mends at least half the miss; else
+    the most sensitive one) by -error / s_j, at most +-``max_step``."""
+
+    min_pairs: int = 3
+    max_step: float = 0.5
+
+    def fit(
+        self,
+        before: np.ndarray,
+        after: np.ndarray,
+        moved_ml: np.ndarray,
+        named: Sequence[int],
+        failures: np.ndarray,
+        scale: np.ndarray,
+    ) -> RecoveryRules:
+        """``before``/``after`` (M, D) states of M consecutive pours of a task, the change of
+        their outcome (M,) [ml], the column each first pour's demonstrator named; the failed
+        demonstrations (K, D) with their named columns last in ``named`` (len M + K is not
+        needed: ``failures`` come with ``named[M:]``); ``scale`` the state's units."""
+        before, after = np.asarray(before, float), np.asarray(after, float)
+        m = len(before)
+        self.sensitivity_: dict[int, float] = {}
+        self.pairs_: dict[int, int] = {}
+        relative = (after - before) / np.where(np.abs(before) > 1e-12, before, 1.0)
+        for j in sorted(set(int(k) for k in named[:m])):
+            rows = [i for i in range(m) if named[i] == j and abs(relative[i, j]) > 1e-9]
+            if len(rows) >= self.min_pairs:
+                r, dv = relative[rows, j], np.asarray(moved_ml, float)[rows]
+                self.sensitivity_[j] = float(r @ dv / (r @ r))
+                self.pairs_[j] = len(rows)
+        self.failures_ = np.asarray(failures, float)
+        self.named_ = np.asarray(named[m:], dtype=int)
+        self.scale_ = np.asarray(scale, float)
+        return self
+
+    def refine(self, state: np.ndarray, error_ml: float) -> np.ndarray:
+        """The next try after ``state`` whose outcome missed by ``error_ml`` (out - goal)."""
+        state = np.asarray(state, dtype=float)
+        out = state.copy()
+        if not self.sensitivity_:
+            return out
+        able = [
+            j for j, v in self.sensitivity_.items() if abs(v) * self.max_step >= abs(error_ml) / 2
+        ]
+        usable = np.isin(self.named_, able)
+        if usable.any():
+            distances = np.linalg.norm((self.failures_[usable] - state) / self.scale_, axis=1)
+            j = int(self.named_[usable][np.argmin(distances)])
+        else:  # no named parameter can mend half the miss: the strongest one
+            j = max(self.sensitivity_, key=lambda k: abs(self.sensitivity_[k]))
+        step = -error_ml / self.sensitivity_[j] if self.sensitivity_[j] else 0.0
+        out[j] = state[j] * (1.0 + float(np.clip(step, -self.max_step, self.max_step)))
         return out
 
 
@@ -246,7 +308,38 @@ class SVMSearch:
             [len(self.context_) + self.parameters_.index(rows[i]["changed"]) for i in failed],
             bounds,
         )
+        self.recovery_ = self._recovery(rows, failed)
         return self
+
+    def _recovery(self, rows: Sequence[dict[str, Any]], failed: list[int]) -> RecoveryRules:
+        """The recovery rules from consecutive pours of a task (rows carry ``task``,
+        ``attempt`` and ``sensed_out_ml``; a table without them gives no rule)."""
+        k = len(self.context_)
+        index = {(r.get("task"), r.get("attempt")): i for i, r in enumerate(rows)}
+        pairs = [
+            (i, index[(r.get("task"), r.get("attempt") + 1)])
+            for i, r in enumerate(rows)
+            if r.get("changed")
+            and isinstance(r.get("attempt"), int)
+            and (r.get("task"), r.get("attempt") + 1) in index
+        ]
+        before = self.states_[[i for i, _ in pairs]].reshape(-1, self.states_.shape[1])
+        after = self.states_[[j for _, j in pairs]].reshape(-1, self.states_.shape[1])
+        moved = np.array(
+            [float(rows[j]["sensed_out_ml"]) - float(rows[i]["sensed_out_ml"]) for i, j in pairs]
+        )
+        column = {name: k + n for n, name in enumerate(self.parameters_)}
+        named = [column[rows[i]["changed"]] for i, _ in pairs]
+        named += [column[rows[i]["changed"]] for i in failed]
+        return RecoveryRules().fit(
+            before, after, moved, named, self.states_[failed], self.svm_.scale_
+        )
+
+    def recover(self, state: Sequence[float], error_ml: float) -> np.ndarray:
+        """Our recovery rule: the next try's parameters after ``state`` missed the goal by
+        ``error_ml`` (volume out - p, as the robot measured it)."""
+        state = np.asarray(state, dtype=float)
+        return self.recovery_.refine(state, error_ml)[len(self.context_) :]
 
     def plan(self, context: Sequence[float]) -> np.ndarray:
         """Algorithm 1: the parameters for ``context``."""
@@ -268,5 +361,9 @@ class SVMSearch:
                 "demonstrations": len(self.success_),
                 "successes": int(self.success_.sum()),
                 "refinement_lines": lines,  # [slope per ml, offset] of the relative change
+                "recovery_sensitivity_ml": {
+                    names[j]: round(v, 2) for j, v in self.recovery_.sensitivity_.items()
+                },
+                "recovery_pairs": {names[j]: n for j, n in self.recovery_.pairs_.items()},
             }
         ]

@@ -10,10 +10,13 @@ drawn as the demonstrations drew them (``cbmc.runner.turntable_demos``), on anot
   pour: ``PourOutcome.sensed_penalty_ml``); if it judges a failure it refines by Algorithm
   2 with that penalty and tries again, up to ``tries`` pours (paper 003 stopped after one
   refinement and names repeating it as future work).
-- ``svm-secant`` (ours, beyond the paper): as ``svm``, but from the third try on the robot
-  learns from its own two last tries: the parameter Algorithm 2 changed between them is
-  set where the line through their sensed errors (volume out - p) crosses zero (a secant
-  step), kept within the demonstrated range; Algorithm 2 again where no such line exists.
+- ``svm-recovery`` (ours, beyond the paper): Algorithm 1's first try, then refinements
+  that aim at p itself: the second try changes the parameter by the demonstrators' own
+  recoveries (``SVMSearch.recover``: the outcome's sensitivity to it, measured between
+  their consecutive pours of a task, against the robot's measured error, volume out - p);
+  from the third on the robot learns from its own two last tries: if they differ in one
+  parameter, it is set where the line through their errors crosses zero (a secant step,
+  kept within the demonstrated range), else the recovery rule again.
 - ``rf``: ``RandomForestBounds`` (paper 002's learner: 100 trees, R^2_adj rule) on the
   successful demonstrations, context (p, v, f) -> each parameter; the try pours the centre
   of its bounds. One try (it has no rule for a failure).
@@ -49,8 +52,8 @@ from cbmc.runner.turntable_demos import FILL_RANGE, P_RANGE_ML, demonstration_st
 
 SPEEDS = (0.2, 0.3, 0.4)
 """The table speeds of the evaluation [rad/s] (the demonstrations: 0.15-0.45)."""
-LEARNERS = ("svm", "svm-secant", "rf")
-SEARCHES = ("svm", "svm-secant")
+LEARNERS = ("svm", "svm-recovery", "rf")
+SEARCHES = ("svm", "svm-recovery")
 
 
 class SuccessForest:
@@ -141,9 +144,13 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
             tries.append({**profile.to_dict(), **outcome.to_dict(), "sensed_penalty_ml": sensed})
             if sensed == 0.0 or spec.learner not in SEARCHES:
                 break
-            params = planner.refine([*context, *profile.array()], sensed)
-            if spec.learner == "svm-secant" and len(tries) >= 2:
-                params = secant_step(tries[-2], tries[-1], task.p_ml, planner) or params
+            state = [*context, *profile.array()]
+            if spec.learner == "svm":
+                params = planner.refine(state, sensed)
+            else:
+                step = secant_step(tries[-2], tries[-1], task.p_ml, planner) if k else None
+                error = outcome.sensed_out_ml - task.p_ml
+                params = step if step is not None else planner.recover(state, error)
         line = {
             "name": spec.name,
             "condition": spec.name,
@@ -306,7 +313,7 @@ def evaluate_svm(
             **summarise(lines, tries),
         }
         svm, rf = summary["by_learner"]["svm"]["all"], summary["by_learner"]["rf"]["all"]
-        secant = summary["by_learner"]["svm-secant"]["all"]
+        ours = summary["by_learner"]["svm-recovery"]["all"]
         summary["headline"] = {
             "first_try_success_rate": svm["first_try_success_rate"],
             "success_rate_within_3_tries": task_stats(
@@ -316,11 +323,11 @@ def evaluate_svm(
             "cv_accuracy": round(planners["svm"].svm_.cv_accuracy_, 4),
             "rf_success_rate": rf["first_try_success_rate"],
         }
-        summary["headline_secant"] = {
+        summary["headline_recovery"] = {
             "success_rate_within_3_tries": task_stats(
-                [line for line in lines if line["learner"] == "svm-secant"], 3
+                [line for line in lines if line["learner"] == "svm-recovery"], 3
             )["success_rate_within_tries"],
-            "mean_tries": secant["mean_tries"],
+            "mean_tries": ours["mean_tries"],
         }
         with atomic_path(out / "summary.json") as tmp:
             tmp.write_text(json.dumps(summary, indent=1), encoding="utf-8")
