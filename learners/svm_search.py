@@ -220,8 +220,8 @@ class RecoveryRules:
     changed it between two pours of a task (least squares through the origin over those
     pairs: the outcome's sensitivity s_j [ml per unit relative change]). ``refine`` changes
     the parameter Algorithm 2 would name (the nearest failed demonstration's, among those
-    with ``min_pairs`` pairs whose step of ``max_step`` mends at least half the miss; else
-    the most sensitive one) by -error / s_j, at most +-``max_step``."""
+    with ``min_pairs`` pairs whose step, at most +-``max_step`` and within the caller's upper
+    limits, mends at least half the miss; else the one that mends most) by -error / s_j."""
 
     min_pairs: int = 3
     max_step: float = 0.5
@@ -255,23 +255,37 @@ class RecoveryRules:
         self.scale_ = np.asarray(scale, float)
         return self
 
-    def refine(self, state: np.ndarray, error_ml: float) -> np.ndarray:
-        """The next try after ``state`` whose outcome missed by ``error_ml`` (out - goal)."""
+    def refine(
+        self, state: np.ndarray, error_ml: float, upper: dict[int, float] | None = None
+    ) -> np.ndarray:
+        """The next try after ``state`` whose outcome missed by ``error_ml`` (out - goal);
+        ``upper``: the most a column may become (the pour time the window leaves)."""
         state = np.asarray(state, dtype=float)
         out = state.copy()
         if not self.sensitivity_:
             return out
-        able = [
-            j for j, v in self.sensitivity_.items() if abs(v) * self.max_step >= abs(error_ml) / 2
-        ]
+        upper = upper or {}
+
+        def step(j: int) -> float:
+            """The relative change of column j, within max_step and its upper limit."""
+            wanted = -error_ml / self.sensitivity_[j] if self.sensitivity_[j] else 0.0
+            wanted = float(np.clip(wanted, -self.max_step, self.max_step))
+            if j in upper and abs(state[j]) > 1e-12:
+                wanted = min(wanted, upper[j] / state[j] - 1.0)
+            return wanted
+
+        def mends(j: int) -> float:
+            """How much of the miss [ml] the step of column j takes back (signed)."""
+            return -self.sensitivity_[j] * step(j) * float(np.sign(error_ml))
+
+        able = [j for j in self.sensitivity_ if mends(j) >= abs(error_ml) / 2]
         usable = np.isin(self.named_, able)
         if usable.any():
             distances = np.linalg.norm((self.failures_[usable] - state) / self.scale_, axis=1)
             j = int(self.named_[usable][np.argmin(distances)])
         else:  # no named parameter can mend half the miss: the strongest one
-            j = max(self.sensitivity_, key=lambda k: abs(self.sensitivity_[k]))
-        step = -error_ml / self.sensitivity_[j] if self.sensitivity_[j] else 0.0
-        out[j] = state[j] * (1.0 + float(np.clip(step, -self.max_step, self.max_step)))
+            j = max(self.sensitivity_, key=mends)
+        out[j] = state[j] * (1.0 + step(j))
         return out
 
 
@@ -335,11 +349,16 @@ class SVMSearch:
             before, after, moved, named, self.states_[failed], self.svm_.scale_
         )
 
-    def recover(self, state: Sequence[float], error_ml: float) -> np.ndarray:
+    def recover(
+        self, state: Sequence[float], error_ml: float, upper: dict[str, float] | None = None
+    ) -> np.ndarray:
         """Our recovery rule: the next try's parameters after ``state`` missed the goal by
-        ``error_ml`` (volume out - p, as the robot measured it)."""
+        ``error_ml`` (volume out - p, as the robot measured it); ``upper``: the most a named
+        parameter may become."""
         state = np.asarray(state, dtype=float)
-        return self.recovery_.refine(state, error_ml)[len(self.context_) :]
+        k = len(self.context_)
+        limits = {k + self.parameters_.index(n): v for n, v in (upper or {}).items()}
+        return self.recovery_.refine(state, error_ml, limits)[k:]
 
     def plan(self, context: Sequence[float]) -> np.ndarray:
         """Algorithm 1: the parameters for ``context``."""

@@ -70,3 +70,27 @@ def test_refinement_learns_to_shorten_an_over_pour(fitted):
     assert abs(refined[1] - 2.0) < abs(over[1] - 2.0)
     with pytest.raises(ValueError, match="successes and failures"):
         QuadraticSVM().fit(states[success == 1], success[success == 1])
+
+
+def test_recovery_rules_learn_the_outcomes_sensitivity_from_consecutive_pours():
+    """Demonstrators who changed t between two pours of a task, the outcome 100 ml per
+    second of t: the rule's sensitivity is 100 t ml per unit relative change, and a try 30
+    ml short gets t longer by 30 / (100 t)."""
+    from cbmc.learners.svm_search import RecoveryRules
+
+    rng = np.random.default_rng(3)
+    t0 = rng.uniform(1.0, 2.0, 40)
+    t1 = t0 * (1.0 + rng.uniform(-0.3, 0.3, 40))
+    before = np.column_stack([np.full(40, 1.0), t0])
+    after = np.column_stack([np.full(40, 1.0), t1])
+    moved = 100.0 * (t1 - t0)
+    failures = before[:5]
+    named = [1] * 40 + [1] * 5
+    rules = RecoveryRules().fit(before, after, moved, named, failures, np.ones(2))
+    assert rules.pairs_ == {1: 40}
+    assert rules.sensitivity_[1] == pytest.approx(100.0 * np.mean(t0), rel=0.1)
+    state = np.array([1.0, 1.5])
+    refined = rules.refine(state, -30.0)
+    assert refined[0] == 1.0
+    assert refined[1] == pytest.approx(1.5 * (1.0 + 30.0 / rules.sensitivity_[1]))
+    assert rules.refine(state, 0.0)[1] == pytest.approx(1.5)

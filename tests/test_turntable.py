@@ -253,9 +253,9 @@ def test_task_stats_count_the_tries_as_the_robot_made_them():
         }
 
     lines = [
-        {"tries": [pour(True, 0.0)], "planned": True},
-        {"tries": [pour(False, -20.0), pour(True, 0.0)], "planned": True},
-        {"tries": [pour(False, -20.0), pour(False, -5.0), pour(False, 0.0)], "planned": True},
+        {"tries": [pour(True, 0.0)]},
+        {"tries": [pour(False, -20.0), pour(True, 0.0)]},
+        {"tries": [pour(False, -20.0), pour(False, -5.0), pour(False, 0.0)]},
     ]
     stats = task_stats(lines, 3)
     assert stats["first_try_success_rate"] == pytest.approx(1 / 3, abs=1e-4)

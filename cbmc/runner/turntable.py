@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from cbmc.learners.tilt_profile import PARAMETERS, TiltProfile, TiltProfileSkill
+from cbmc.learners.tilt_profile import BACK_RAD_S, PARAMETERS, TiltProfile, TiltProfileSkill
 from cbmc.motion_frame import PhaseBounds
 from cbmc.robots.containers import DEFAULT_CONTAINER
 from cbmc.robots.scene import SceneConfig
@@ -154,6 +154,8 @@ class PourOutcome:
     sensed_out_ml: float  # the volume out of the cup from the wrist F/T [ml]
     cut_short: bool  # the window closed before the profile reached its tilt-back
     pour_ended_by: str  # how the pour phase ended (converged, event, timeout)
+    pour_start_s: float  # when the pour phase began (the carry's end) [s]
+    window_s: float  # how long the maker was in reach [s]
     failed_cycles: int
     finished: bool
     task_time_s: float
@@ -162,15 +164,19 @@ class PourOutcome:
     penalty_ml: float
 
     def sensed_penalty_ml(self, p_ml: float) -> float:
-        """The penalty the robot infers from its sensors (no spill seen); a pour the window
-        cut short that still reads within the band counts as short by the band's edge."""
+        """The penalty the robot infers from its sensors (it sees no spill); 0 is a success.
+        A pour the window cut short that still reads within the band counts as 1 ml short
+        (the robot knows the profile did not run to its end)."""
         _, penalty = score(p_ml, self.sensed_out_ml, 0.0)
-        if self.cut_short and penalty >= 0.0:
-            return min(penalty, -1.0) if penalty == 0.0 else penalty
-        return penalty
+        return -1.0 if self.cut_short and penalty == 0.0 else penalty
 
-    def sensed_success(self, p_ml: float) -> bool:
-        return self.sensed_penalty_ml(p_ml) == 0.0
+    def pour_time_left_s(self, profile: TiltProfile, margin_s: float = 0.3) -> float:
+        """The longest t_p that ends this profile's pour inside the window, as the robot
+        can tell it from this try: the window less the carry it measured, the tilt to
+        alpha, the tilt back and ``margin_s`` (the phase's still wait) [s]."""
+        tilt_s = profile.alpha_rad / profile.omega_rad_s
+        back_s = profile.final_tilt_rad / BACK_RAD_S
+        return self.window_s - self.pour_start_s - tilt_s - back_s - margin_s
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -210,6 +216,8 @@ def run_turntable_pour(
         sensed_out_ml=round(sensed, 3),
         cut_short=cut,
         pour_ended_by=ended,
+        pour_start_s=round(pour.start_s, 3) if pour is not None else math.nan,
+        window_s=round(task.window_s, 3),
         failed_cycles=failed,
         finished=result.finished,
         task_time_s=round(result.task_time_s, 3),

@@ -14,9 +14,13 @@ drawn as the demonstrations drew them (``cbmc.runner.turntable_demos``), on anot
   that aim at p itself: the second try changes the parameter by the demonstrators' own
   recoveries (``SVMSearch.recover``: the outcome's sensitivity to it, measured between
   their consecutive pours of a task, against the robot's measured error, volume out - p);
-  from the third on the robot learns from its own two last tries: if they differ in one
-  parameter, it is set where the line through their errors crosses zero (a secant step,
-  kept within the demonstrated range), else the recovery rule again.
+  the pour time may grow only as far as the window leaves (``PourOutcome.pour_time_left_s``:
+  the robot measured its carry), and a pour the window cut short is first shortened to fit
+  it (what was cut is what it poured) and then mended by another parameter; from the third
+  try on the robot learns from its own two last tries: if they differ in one parameter and
+  neither was cut short, it is set where the line through their errors crosses zero (a
+  secant step, kept within the demonstrated range and the window), else the recovery rule
+  again.
 - ``rf``: ``RandomForestBounds`` (paper 002's learner: 100 trees, R^2_adj rule) on the
   successful demonstrations, context (p, v, f) -> each parameter; the try pours the centre
   of its bounds. One try (it has no rule for a failure).
@@ -135,8 +139,6 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         params = planner.plan(context)
         tries: list[dict[str, Any]] = []
         for k in range(spec.tries if spec.learner in SEARCHES else 1):
-            if params is None:
-                break  # Algorithm 1 found no state the classifier calls a success
             profile = TiltProfile.of(params)
             tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + k)
             outcome = run_turntable_pour(frame, tried, profile)
@@ -148,9 +150,20 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
             if spec.learner == "svm":
                 params = planner.refine(state, sensed)
             else:
-                step = secant_step(tries[-2], tries[-1], task.p_ml, planner) if k else None
+                # the robot's own two tries, where neither was cut short by the window
+                ours = k and not (tries[-2]["cut_short"] or tries[-1]["cut_short"])
+                step = secant_step(tries[-2], tries[-1], task.p_ml, planner) if ours else None
                 error = outcome.sensed_out_ml - task.p_ml
-                params = step if step is not None else planner.recover(state, error)
+                left = max(outcome.pour_time_left_s(profile), 0.0)
+                if step is not None:  # nor may a secant step outlast the window
+                    i = PARAMETERS.index("pour_time_s")
+                    step[i] = min(step[i], max(left, profile.pour_time_s))
+                    params = step
+                else:
+                    if outcome.cut_short:  # the pour first fits the window, then is mended
+                        i = len(CONTEXT) + PARAMETERS.index("pour_time_s")
+                        state[i] = min(state[i], left)
+                    params = planner.recover(state, error, {"pour_time_s": left})
         line = {
             "name": spec.name,
             "condition": spec.name,
@@ -160,7 +173,6 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
             "p_ml": task.p_ml,
             "fill": task.fill,
             "f_ml": task.f_ml,
-            "planned": params is not None or bool(tries),
             "tries": tries,
             "wall_time_s": round(sum(t["wall_time_s"] for t in tries), 2),
         }
@@ -212,7 +224,6 @@ def task_stats(lines: Sequence[dict[str, Any]], tries: int) -> dict[str, Any]:
         "cut_short_pours": int(sum(t["cut_short"] for t in pours)),
         "spilled_pours": int(sum(t["spilled_ml"] > 0.0 for t in pours)),
         "first_try_mean_abs_penalty_ml": round(float(np.mean(penalty)), 2) if penalty else None,
-        "unplanned_tasks": int(sum(not line["planned"] for line in lines)),
     }
 
 
