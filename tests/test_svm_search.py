@@ -94,3 +94,23 @@ def test_recovery_rules_learn_the_outcomes_sensitivity_from_consecutive_pours():
     assert refined[0] == 1.0
     assert refined[1] == pytest.approx(1.5 * (1.0 + 30.0 / rules.sensitivity_[1]))
     assert rules.refine(state, 0.0)[1] == pytest.approx(1.5)
+
+
+def test_a_recovery_step_keeps_within_the_upper_limit_and_turns_to_another_parameter():
+    """Two parameters both raise the outcome; the one the failures name may not grow (the
+    window leaves no longer pour): the rule mends the miss with the other one."""
+    from cbmc.learners.svm_search import RecoveryRules
+
+    rng = np.random.default_rng(4)
+    x0 = rng.uniform(1.0, 2.0, (60, 2))
+    x1 = x0.copy()
+    x1[:30, 0] *= 1.2
+    x1[30:, 1] *= 1.2
+    moved = 100.0 * (x1 - x0).sum(axis=1)
+    named = [0] * 30 + [1] * 30 + [0] * 3  # the failures name column 0
+    rules = RecoveryRules().fit(x0, x1, moved, named, x0[:3], np.ones(2))
+    state = np.array([1.5, 1.5])
+    free = rules.refine(state, -30.0)
+    assert free[0] > 1.5 and free[1] == 1.5
+    held = rules.refine(state, -30.0, upper={0: 1.5})
+    assert held[0] == 1.5 and held[1] > 1.5

@@ -51,7 +51,13 @@ from cbmc.runner.evaluation.campaign import (
     read_errors,
     run_resumable,
 )
-from cbmc.runner.turntable import CONTEXT, TurntableTask, default_frame, run_turntable_pour
+from cbmc.runner.turntable import (
+    CONTEXT,
+    SPILL_TOLERANCE_ML,
+    TurntableTask,
+    default_frame,
+    run_turntable_pour,
+)
 from cbmc.runner.turntable_demos import FILL_RANGE, P_RANGE_ML, demonstration_stats, read_rows
 
 SPEEDS = (0.2, 0.3, 0.4)
@@ -221,8 +227,16 @@ def task_stats(lines: Sequence[dict[str, Any]], tries: int) -> dict[str, Any]:
         "mean_tries": round(float(np.mean(made)), 3) if made else None,
         "pours": len(pours),
         "pours_misjudged_by_sensors": int(misjudged),
+        "max_abs_sensed_minus_out_ml": round(
+            max(
+                (abs(t["sensed_out_ml"] - t["poured_ml"] - t["spilled_ml"]) for t in pours),
+                default=0.0,
+            ),
+            2,
+        ),
         "cut_short_pours": int(sum(t["cut_short"] for t in pours)),
         "spilled_pours": int(sum(t["spilled_ml"] > 0.0 for t in pours)),
+        "pours_over_spill_tolerance": int(sum(t["spilled_ml"] > SPILL_TOLERANCE_ML for t in pours)),
         "first_try_mean_abs_penalty_ml": round(float(np.mean(penalty)), 2) if penalty else None,
     }
 
@@ -248,8 +262,8 @@ def svm_markdown(summary: dict[str, Any]) -> str:
     rows = [
         f"| learner | table speed [rad/s] | tasks | first-try success | success within {tries} "
         "tries | mean tries | first try mean abs penalty [ml] | cut short pours | "
-        "pours misjudged by sensors |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "pours misjudged by sensors | pours spilling over 3 ml |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for learner, block in summary["by_learner"].items():
         for label, s in [*block["by_speed"].items(), ("all", block["all"])]:
@@ -257,7 +271,7 @@ def svm_markdown(summary: dict[str, Any]) -> str:
                 f"| {learner} | {label} | {s['tasks']} | {s['first_try_success_rate']} | "
                 f"{s['success_rate_within_tries']} | {s['mean_tries']} | "
                 f"{s['first_try_mean_abs_penalty_ml']} | {s['cut_short_pours']} | "
-                f"{s['pours_misjudged_by_sensors']} |"
+                f"{s['pours_misjudged_by_sensors']} | {s['pours_over_spill_tolerance']} |"
             )
     return "\n".join(rows) + "\n"
 
