@@ -249,6 +249,8 @@ def test_task_stats_count_the_tries_as_the_robot_made_them():
             "sensed_penalty_ml": sensed,
             "penalty_ml": 0.0 if success else -20.0,
             "cut_short": False,
+            "poured_ml": 80.0,
+            "sensed_out_ml": 81.0,
             "spilled_ml": 0.0,
         }
 
@@ -262,6 +264,7 @@ def test_task_stats_count_the_tries_as_the_robot_made_them():
     assert stats["success_rate_within_tries"] == pytest.approx(2 / 3, abs=1e-4)
     assert stats["mean_tries"] == pytest.approx(2.0)
     assert stats["pours_misjudged_by_sensors"] == 1  # the last one read as a success
+    assert stats["max_abs_sensed_minus_out_ml"] == pytest.approx(1.0)
 
 
 def test_a_pour_onto_the_turning_maker_runs_through_the_qp_and_the_sensors_see_it():
