@@ -235,10 +235,10 @@ class RecoveryRules:
         failures: np.ndarray,
         scale: np.ndarray,
     ) -> RecoveryRules:
-        """``before``/``after`` (M, D) states of M consecutive pours of a task, the change of
-        their outcome (M,) [ml], the column each first pour's demonstrator named; the failed
-        demonstrations (K, D) with their named columns last in ``named`` (len M + K is not
-        needed: ``failures`` come with ``named[M:]``); ``scale`` the state's units."""
+        """``before``/``after``: (M, D) states of M pairs of consecutive pours of a task,
+        ``moved_ml`` (M,) how much more the second left the cup [ml]; ``named``: the column
+        each pair's first demonstrator named (M entries), then each failed demonstration's
+        (K entries, for ``failures`` (K, D)); ``scale``: the state's units (distances)."""
         before, after = np.asarray(before, float), np.asarray(after, float)
         m = len(before)
         self.sensitivity_: dict[int, float] = {}

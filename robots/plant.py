@@ -92,6 +92,7 @@ class PouringPlant:
             default=0.0,
         )
         self._carrier_twist = np.zeros(6)  # MuJoCo's [omega; v] of the carrier
+        self._target_twist = np.zeros(6)  # ... and of the target's site
         # a turntable (scene kind "turntable"): its servo's actuator and its hinge's dof
         self._turntable = (
             (m.actuator("turntable").id, int(m.joint("turntable").dofadr[0]))
@@ -268,7 +269,7 @@ class PouringPlant:
         when the cup stands still (a vision system tracking the turntable measures it)."""
         if not self._target_moves:
             return np.zeros(3)
-        omega_v = np.empty(6)
+        omega_v = self._target_twist  # MuJoCo's [omega; v], a buffer kept for the loop
         mujoco.mj_objectVelocity(self.model, self.data, _SITE, self._target_site, omega_v, 0)
         return omega_v[3:].copy()
 
