@@ -1,0 +1,98 @@
+"""Paper 001's reward and Q-matrices (cbmc.learners.qmatrix): Approach II against the
+paper's own numbers, the policy's choice, the online update, and trials in sequence on a
+synthetic bottle whose true pours differ from what the demonstrations said."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cbmc.learners.qmatrix import (
+    ACTIONS_DEG,
+    NOT_ALLOWED,
+    QMatrixPolicy,
+    estimated_reward_matrix,
+    onset_tilt_rad,
+    reward_matrix,
+    state_of,
+)
+
+TWO_DEG = (8.0, 41.5, 52.0, 83.0, 80.5, 47.0, 38.0)  # paper 001 Table 1, per 2-degree step
+THREE_DEG = (1.0, 55.0, 77.5, 106.0, 107.5)  # its Table 3's 3-degree column
+
+
+def test_approach_ii_reproduces_the_first_row_of_paper_001s_table_3():
+    """Table 4's formulas on the 2-degree demonstration: the paper's state 1 reads 8, 1,
+    49.5, 75.5, 101.5, 143, 184.5 (its other rows do not follow its own formulas)."""
+    r = estimated_reward_matrix(TWO_DEG, THREE_DEG)
+    assert r.shape == (7, len(ACTIONS_DEG))
+    assert r[0] == pytest.approx([8.0, 1.0, 49.5, 75.5, 101.5, 143.0, 184.5])
+    assert r[6, 0] == 38.0 and np.all(r[6, 1:] == NOT_ALLOWED)  # past the demonstration
+    assert r[4, 6] == NOT_ALLOWED and r[3, 6] == pytest.approx(83 + 80.5 + 47 + 38)
+
+
+def test_the_reward_matrix_averages_what_each_step_poured():
+    edges = np.array([50.0, 100.0, 150.0])
+    demos = [[(0.0, 0, 10.0), (10.0, 2, 60.0)], [(0.0, 0, 14.0), (120.0, 6, 20.0)]]
+    r = reward_matrix(demos, edges)
+    assert r[0, 0] == pytest.approx(12.0) and r[0, 2] == 60.0 and r[2, 6] == 20.0
+    assert np.sum(r > NOT_ALLOWED) == 3
+    assert state_of(49.9, edges) == 0 and state_of(50.0, edges) == 1 and state_of(999, edges) == 2
+    with pytest.raises(ValueError, match="action index 9"):
+        reward_matrix([[(0.0, 9, 1.0)]], edges)
+
+
+def test_the_policy_takes_the_largest_step_that_fits_and_learns_from_the_scale():
+    edges = np.array([100.0, 200.0, 350.0])
+    rewards = np.full((3, 7), NOT_ALLOWED)
+    rewards[0, :3] = (10.0, 30.0, 60.0)
+    policy = QMatrixPolicy(rewards, edges, threshold_ml=2.0)
+    assert policy.choose(0.0, 50.0) == 1  # 30 fits, 60 passes the goal
+    assert policy.choose(0.0, 5.0) == 0  # none fits: the smallest
+    assert not policy.update(0.0, 1, 31.0)  # within the threshold
+    assert policy.update(0.0, 1, 40.0) and policy.q[0, 1] == 40.0  # replaced (rate 1)
+    half = QMatrixPolicy(rewards, edges, learning_rate=0.5)
+    half.update(0.0, 2, 40.0)
+    assert half.q[0, 2] == pytest.approx(50.0)
+    assert half.update(150.0, 4, 25.0) and half.q[1, 4] == 25.0  # a step never demonstrated
+    with pytest.raises(ValueError, match="3 states x 7 actions"):
+        QMatrixPolicy(np.zeros((2, 7)), edges)
+
+
+def test_trials_in_sequence_pour_closer_to_the_goal_as_the_q_matrix_learns():
+    """The true bottle pours 1.4x what the two demonstrations said in the first states and
+    0.7x later: the first trial over-pours by ~50 ml; updated step by step from the scale,
+    the next trials of the same goal come within 10 ml. (The policy never tries a step it
+    predicts to pass the goal, so the matrix learns only the steps it takes: at other goals,
+    e.g. 250-330 ml, it stops short on an unlearnt prediction; issue 18 is to handle that.)"""
+    estimated = estimated_reward_matrix(TWO_DEG, THREE_DEG)
+    edges = np.cumsum(TWO_DEG)  # a state per 2-degree step of the demonstration
+    truth = np.where(estimated > NOT_ALLOWED, estimated, 0.0) * np.array(
+        [[1.4], [1.4], [1.4], [0.7], [0.7], [0.7], [0.7]]
+    )
+    for goal in (150.0, 210.0):
+        policy = QMatrixPolicy(estimated, edges)
+        errors = []
+        for _trial in range(4):
+            amount = 0.0
+            for _step in range(30):
+                action = policy.choose(amount, goal)
+                predicted = policy.q[state_of(amount, edges), action]
+                if amount + predicted > goal + 5.0:  # every step would pass the goal: stop
+                    break
+                poured = truth[state_of(amount, edges), action]
+                policy.update(amount, action, poured)
+                amount += poured
+            errors.append(abs(amount - goal))
+        assert errors[0] > 40.0, goal
+        assert max(errors[1:]) <= 10.0, goal
+        assert policy.updates
+
+
+def test_the_onset_line_follows_the_demonstrations():
+    line = onset_tilt_rad([200.0, 400.0], [math.radians(70.0), math.radians(40.0)])
+    assert line(300.0) == pytest.approx(math.radians(55.0))
+    with pytest.raises(ValueError, match="two volumes"):
+        onset_tilt_rad([200.0], [1.0])
