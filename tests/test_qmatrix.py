@@ -96,3 +96,54 @@ def test_the_onset_line_follows_the_demonstrations():
     assert line(300.0) == pytest.approx(math.radians(55.0))
     with pytest.raises(ValueError, match="two volumes"):
         onset_tilt_rad([200.0], [1.0])
+
+
+def _rotation(tilt: float) -> np.ndarray:
+    """The cup tilted by ``tilt`` about y: its axis (sin, 0, cos) is the third column."""
+    c, s = math.cos(tilt), math.sin(tilt)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def test_the_step_skill_steps_settles_learns_and_stops_before_the_goal():
+    """A synthetic bottle that pours 10 ml per degree past 40 degrees, at once; the arm
+    follows the command exactly. The skill tilts to the onset, then takes the policy's
+    steps, each measured on the (tared) scale once it is still, updates the Q-matrix with
+    it, goes back once the next step would pass the goal, and ends the phase."""
+    from cbmc.learners.tilt_steps import TiltStepSkill
+    from cbmc.learners.tilt_stream import DONE_WAIT_S
+
+    edges = np.array([100.0, 200.0, 600.0])
+    rewards = np.full((3, 7), 30.0)  # the demonstrations said 30 ml for every step
+    policy = QMatrixPolicy(rewards, edges)
+    skill = TiltStepSkill(policy, onset_rad=math.radians(40.0), rate_hz=60.0, tolerance_m=0.0)
+    skill.reset(
+        {
+            "cup_height_m": 0.1,
+            "lip_radius_m": 0.04,
+            "kappa_1_m": 20.0,
+            "volume_ml": 500.0,
+            "v_desired_ml": 120.0,
+            "density_kg_m3": 1000.0,
+        }
+    )
+    rows = ("cup-top-behind-bottom", "cup-top-above-bottom", "wait")
+    skill.begin_phase("drink-1", {f"drink-1/{r}": "tilt" for r in rows})
+    tilt, tare = 0.0, 0.25  # [rad], the scale's reading before the pour [kg]
+    for _ in range(60 * 60):
+        poured = 10.0 * max(0.0, math.degrees(tilt) - 40.0)
+        values = skill.update({"cup_rotation": _rotation(tilt), "scale_kg": tare + poured * 1e-3})
+        h_sin, h_cos = (
+            values["drink-1/cup-top-behind-bottom"][0],
+            values["drink-1/cup-top-above-bottom"][0],
+        )
+        tilt = math.atan2(h_sin, h_cos)
+        if values["drink-1/wait"] == DONE_WAIT_S:
+            break
+    assert values["drink-1/wait"] == DONE_WAIT_S and tilt <= math.radians(3.0)  # back upright
+    amounts = [poured for _, _, poured in skill.steps]
+    degrees = [ACTIONS_DEG[a] for _, a, _ in skill.steps]
+    assert amounts == pytest.approx([10.0 * d for d in degrees], abs=0.6)
+    assert 0.0 < sum(amounts) <= 120.0 + 2.0
+    assert policy.updates  # the steps taught the Q-matrix what they really pour
+    with pytest.raises(ValueError, match="a policy or a fixed action"):
+        TiltStepSkill()

@@ -1,0 +1,117 @@
+"""Paper 001's pour as a streamed skill: tilt to the onset, then discrete tilt steps, each
+followed by a wait until the scale is still; the Q-matrix chooses each step and learns from
+the scale after it (``cbmc.learners.qmatrix``).
+
+``TiltStepSkill`` is a ``ScaleTiltSkill`` (the glass scene's scale, tared when the pour
+phase begins; the tilt streamed through ``TiltStream`` into the QP). Stages:
+
+1. onset: tilt at ``onset_rate_rad_s`` to the onset tilt for the volume in the bottle
+   (``onset_rad``: a number or a function of the volume [ml], e.g. ``qmatrix.onset_tilt_rad``);
+2. step: the step's action (the policy's ``choose(amount, goal)``, or ``fixed_action`` for a
+   demonstration in steps of one size), tilted at ``step_rate_rad_s``;
+3. settle: hold until the scale has moved less than ``still_ml`` over ``still_s``; the step
+   poured the scale's change; the policy is updated with it (paper 001's online update);
+4. back to 2 unless the policy's next step would pass the goal (or the goal is reached,
+   or ``max_steps`` were taken, or the tilt would pass ``max_tilt_rad``): then back upright.
+
+``steps`` keeps every step as (amount before [ml], action index, amount poured [ml]): a
+demonstration's steps are what ``qmatrix.reward_matrix`` learns from. Plain floats.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from cbmc.learners.qmatrix import ACTIONS_DEG, QMatrixPolicy, state_of
+from cbmc.learners.scale_skill import ScaleTiltSkill
+
+BACK_RAD_S = 1.5
+"""How fast the bottle goes back upright after the last step [rad/s]."""
+
+
+class TiltStepSkill(ScaleTiltSkill):
+    """See the module. ``goal_slack_ml``: how far past the goal a step may be predicted to
+    land and still be taken."""
+
+    def __init__(
+        self,
+        policy: QMatrixPolicy | None = None,
+        onset_rad: float | Callable[[float], float] = 0.0,
+        fixed_action: int | None = None,
+        onset_rate_rad_s: float = 0.6,
+        step_rate_rad_s: float = 0.4,
+        still_ml: float = 0.5,
+        still_s: float = 0.6,
+        goal_slack_ml: float = 2.0,
+        max_steps: int = 40,
+        max_tilt_rad: float = math.radians(130.0),
+        **skill: Any,
+    ) -> None:
+        super().__init__(**skill)
+        if policy is None and fixed_action is None:
+            raise ValueError("TiltStepSkill needs a policy or a fixed action")
+        if fixed_action is not None and not 0 <= fixed_action < len(ACTIONS_DEG):
+            raise ValueError(f"fixed action {fixed_action}: use 0-{len(ACTIONS_DEG) - 1}")
+        self.policy, self.onset_rad, self.fixed_action = policy, onset_rad, fixed_action
+        self.onset_rate_rad_s, self.step_rate_rad_s = onset_rate_rad_s, step_rate_rad_s
+        self.still_ml, self.still_s, self.goal_slack_ml = still_ml, still_s, goal_slack_ml
+        self.max_steps, self.max_tilt_rad = max_steps, max_tilt_rad
+        self.steps: list[tuple[float, int, float]] = []
+
+    def begin_pour(self) -> None:
+        if self._phase is None:
+            return
+        self._stage, self.steps = "onset", []
+        self._target, self._start_ml, self._action = 0.0, 0.0, 0
+        self._recent: deque[float] = deque(maxlen=max(2, round(self.still_s * self.rate_hz)))
+
+    def _onset(self) -> float:
+        volume = self.context_["volume_ml"]
+        return float(self.onset_rad(volume) if callable(self.onset_rad) else self.onset_rad)
+
+    def _next_step(self, amount_ml: float) -> None:
+        """Choose the next step from ``amount_ml`` in the glass, or go back."""
+        goal = self.context_["v_desired_ml"]
+        if self.fixed_action is not None:
+            action = self.fixed_action
+            stop = amount_ml >= goal
+        else:
+            assert self.policy is not None
+            action = self.policy.choose(amount_ml, goal)
+            predicted = self.policy.q[state_of(amount_ml, self.policy.edges), action]
+            stop = amount_ml + max(predicted, 0.0) > goal + self.goal_slack_ml
+        target = self._stream.alpha_rad + math.radians(ACTIONS_DEG[action])
+        if stop or len(self.steps) >= self.max_steps or target > self.max_tilt_rad:
+            self._stage = "back"
+            return
+        self._stage, self._target, self._start_ml, self._action = "step", target, amount_ml, action
+
+    def command(self, tilt_rad: float, volume_ml: float) -> float:
+        dt, alpha = 1.0 / self.rate_hz, self._stream.alpha_rad
+        if self._stage == "onset":
+            onset = self._onset()
+            if alpha < onset - 1e-9:
+                return min(self.onset_rate_rad_s, (onset - alpha) / dt)
+            self._next_step(volume_ml)
+        if self._stage == "step":
+            if alpha < self._target - 1e-9:
+                return min(self.step_rate_rad_s, (self._target - alpha) / dt)
+            self._stage = "settle"
+            self._recent.clear()
+        if self._stage == "settle":
+            self._recent.append(volume_ml)
+            full = len(self._recent) == self._recent.maxlen
+            if full and max(self._recent) - min(self._recent) <= self.still_ml:
+                poured = volume_ml - self._start_ml
+                self.steps.append((self._start_ml, self._action, poured))
+                if self.policy is not None:
+                    self.policy.update(self._start_ml, self._action, poured)
+                self._next_step(volume_ml)
+            return 0.0
+        return -BACK_RAD_S
+
+    def fit_report(self) -> list[dict[str, Any]]:
+        return [{"model": "TiltStepSkill", "steps": len(self.steps)}]
