@@ -9,8 +9,9 @@ phase begins; the tilt streamed through ``TiltStream`` into the QP). Stages:
    (``onset_rad``: a number or a function of the volume [ml], e.g. ``qmatrix.onset_tilt_rad``);
 2. step: the step's action (the policy's ``choose(amount, goal)``, or ``fixed_action`` for a
    demonstration in steps of one size), tilted at ``step_rate_rad_s``;
-3. settle: hold until the scale has moved less than ``still_ml`` over ``still_s``; the step
-   poured the scale's change; the policy is updated with it (paper 001's online update);
+3. settle: hold until the scale has moved less than ``still_ml`` over ``still_s`` (or for
+   ``max_settle_s`` at most: a pour that still trickles is read then); the step poured the
+   scale's change; the policy is updated with it (paper 001's online update);
 4. back to 2 unless the policy's next step would pass the goal (or the goal is reached,
    or ``max_steps`` were taken, or the tilt would pass ``max_tilt_rad``): then back upright.
 
@@ -45,6 +46,7 @@ class TiltStepSkill(ScaleTiltSkill):
         step_rate_rad_s: float = 0.4,
         still_ml: float = 0.5,
         still_s: float = 0.6,
+        max_settle_s: float = 2.0,
         goal_slack_ml: float = 2.0,
         max_steps: int = 40,
         max_tilt_rad: float = math.radians(130.0),
@@ -58,6 +60,7 @@ class TiltStepSkill(ScaleTiltSkill):
         self.policy, self.onset_rad, self.fixed_action = policy, onset_rad, fixed_action
         self.onset_rate_rad_s, self.step_rate_rad_s = onset_rate_rad_s, step_rate_rad_s
         self.still_ml, self.still_s, self.goal_slack_ml = still_ml, still_s, goal_slack_ml
+        self.max_settle_s = max_settle_s
         self.max_steps, self.max_tilt_rad = max_steps, max_tilt_rad
         self.steps: list[tuple[float, int, float]] = []
 
@@ -99,12 +102,14 @@ class TiltStepSkill(ScaleTiltSkill):
         if self._stage == "step":
             if alpha < self._target - 1e-9:
                 return min(self.step_rate_rad_s, (self._target - alpha) / dt)
-            self._stage = "settle"
+            self._stage, self._settled_s = "settle", 0.0
             self._recent.clear()
         if self._stage == "settle":
             self._recent.append(volume_ml)
+            self._settled_s += dt
             full = len(self._recent) == self._recent.maxlen
-            if full and max(self._recent) - min(self._recent) <= self.still_ml:
+            still = full and max(self._recent) - min(self._recent) <= self.still_ml
+            if still or self._settled_s >= self.max_settle_s:
                 poured = volume_ml - self._start_ml
                 self.steps.append((self._start_ml, self._action, poured))
                 if self.policy is not None:
