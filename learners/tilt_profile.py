@@ -22,13 +22,13 @@ from typing import Any
 import numpy as np
 
 from cbmc.learners.scale_skill import ScaleTiltSkill
+from cbmc.learners.tilt_stream import MAX_TILT_RAD
 
 PARAMETERS = ("alpha_rad", "omega_rad_s", "pour_time_s", "final_tilt_rad")
 """Paper 003's parameters (alpha, omega, t_p, alpha_f), in ``TiltProfile``'s order."""
 BACK_RAD_S = 2.5
 """How fast the cup is tilted back upright after the pour [rad/s] (as the demonstrators of
 ``cbmc.robots.demonstrator`` jerk it back)."""
-MAX_TILT_RAD = math.radians(150.0)
 
 
 @dataclass(frozen=True)

@@ -67,14 +67,14 @@ class DemoTask:
     task: TurntableTask
 
 
-def draw_task(seed: int, index: int, stream: int, seed_base: int = 0) -> TurntableTask:
+def draw_task(seed: int, index: int, stream: int) -> TurntableTask:
     """Task ``index`` of a series (``stream`` keeps demonstrations and evaluation apart)."""
     rng = np.random.default_rng([seed, index, stream])
     return TurntableTask(
         p_ml=round(float(rng.uniform(*P_RANGE_ML)), 1),
         v_rad_s=round(float(rng.uniform(*V_RANGE_RAD_S)), 3),
         fill=round(float(rng.uniform(*FILL_RANGE)), 3),
-        seed=seed_base + seed * 100_000 + index,
+        seed=seed * 100_000 + index,
     )
 
 
