@@ -266,12 +266,13 @@ class PouringPlant:
     def target_velocity(self) -> np.ndarray:
         """[m/s] the linear velocity of the target frame's origin in world axes (zero for a
         target fixed to the world): the rate a relative position to the target changes by
-        when the cup stands still (a vision system tracking the turntable measures it)."""
+        when the cup stands still (a vision system tracking the turntable measures it).
+        A view of a buffer the next call overwrites: copy it to keep it."""
         if not self._target_moves:
             return np.zeros(3)
         omega_v = self._target_twist  # MuJoCo's [omega; v], a buffer kept for the loop
         mujoco.mj_objectVelocity(self.model, self.data, _SITE, self._target_site, omega_v, 0)
-        return omega_v[3:].copy()
+        return omega_v[3:]  # a view: read it before the next call
 
     def target_pose(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.data

@@ -128,7 +128,7 @@ def test_the_target_velocity_is_the_rate_of_the_makers_position():
     for _ in range(50):
         plant.step(np.zeros(7))
     before = plant.target_pose()[1]
-    v = plant.target_velocity()
+    v = plant.target_velocity().copy()  # a view of the plant's buffer
     plant.step(np.zeros(7))
     rate = (plant.target_pose()[1] - before) / plant.dt
     assert np.linalg.norm(v) == pytest.approx(0.4 * 0.1, rel=0.01)  # omega r, r = 0.1 m

@@ -138,6 +138,7 @@ def run_loop(
     zero = np.zeros_like(plant.sensors().q)
     streamed = StreamedLearners(learners, plant.dt) if learners else None
     fired: frozenset[str] = frozenset()
+    relative = np.zeros(6)  # the cup's twist relative to a moving reference
     steps = int(math.ceil(max_time_s / plant.dt))
     for step in range(steps):
         sensors = plant.sensors()
@@ -145,9 +146,10 @@ def run_loop(
         if fired:
             events = events | fired
         twist = sensors.cup_twist
-        if reference_velocity is not None:
-            twist = twist.copy()
-            twist[:3] -= reference_velocity()
+        if reference_velocity is not None:  # into a buffer kept for the loop
+            relative[:] = twist
+            relative[:3] -= reference_velocity()
+            twist = relative
         c_dot, _ = sequencer.step(Observation(sensors.q, frames), twist, events)
         if sequencer.done:
             break
