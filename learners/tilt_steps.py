@@ -6,7 +6,11 @@ the scale after it (``cbmc.learners.qmatrix``).
 phase begins; the tilt streamed through ``TiltStream`` into the QP). Stages:
 
 1. onset: tilt at ``onset_rate_rad_s`` to the onset tilt for the volume in the bottle
-   (``onset_rad``: a number or a function of the volume [ml], e.g. ``qmatrix.onset_tilt_rad``);
+   (``onset_rad``: a number or a function of the volume [ml], e.g. ``qmatrix.onset_tilt_rad``),
+   or, with ``onset_rad=None``, probe for it as a demonstrator does: tilt at
+   ``probe_rate_rad_s`` until the scale has seen ``probe_ml`` (``onset_found_rad`` keeps the
+   tilt then: a demonstration's onset, what ``qmatrix.onset_tilt_rad`` is fitted to); then
+   settle (below) without counting a step, so the first step starts from a still scale;
 2. step: the step's action (the policy's ``choose(amount, goal)``, or ``fixed_action`` for a
    demonstration in steps of one size), tilted at ``step_rate_rad_s``;
 3. settle: hold until the scale has moved less than ``still_ml`` over ``still_s`` (or for
@@ -40,7 +44,7 @@ class TiltStepSkill(ScaleTiltSkill):
     def __init__(
         self,
         policy: QMatrixPolicy | None = None,
-        onset_rad: float | Callable[[float], float] = 0.0,
+        onset_rad: float | Callable[[float], float] | None = 0.0,
         fixed_action: int | None = None,
         onset_rate_rad_s: float = 0.6,
         step_rate_rad_s: float = 0.4,
@@ -50,6 +54,8 @@ class TiltStepSkill(ScaleTiltSkill):
         goal_slack_ml: float = 2.0,
         max_steps: int = 40,
         max_tilt_rad: float = math.radians(130.0),
+        probe_rate_rad_s: float = 0.1,
+        probe_ml: float = 1.0,
         **skill: Any,
     ) -> None:
         super().__init__(**skill)
@@ -62,13 +68,16 @@ class TiltStepSkill(ScaleTiltSkill):
         self.still_ml, self.still_s, self.goal_slack_ml = still_ml, still_s, goal_slack_ml
         self.max_settle_s = max_settle_s
         self.max_steps, self.max_tilt_rad = max_steps, max_tilt_rad
+        self.probe_rate_rad_s, self.probe_ml = probe_rate_rad_s, probe_ml
         self.steps: list[tuple[float, int, float]] = []
+        self.onset_found_rad: float | None = None
 
     def begin_pour(self) -> None:
         if self._phase is None:
             return
-        self._stage, self.steps = "onset", []
-        self._target, self._start_ml, self._action = 0.0, 0.0, 0
+        self._stage, self.steps, self.onset_found_rad = "onset", [], None
+        self._target, self._start_ml = 0.0, 0.0
+        self._action: int | None = None
         self._recent: deque[float] = deque(maxlen=max(2, round(self.still_s * self.rate_hz)))
 
     def _onset(self) -> float:
@@ -95,10 +104,16 @@ class TiltStepSkill(ScaleTiltSkill):
     def command(self, tilt_rad: float, volume_ml: float) -> float:
         dt, alpha = 1.0 / self.rate_hz, self._stream.alpha_rad
         if self._stage == "onset":
-            onset = self._onset()
-            if alpha < onset - 1e-9:
-                return min(self.onset_rate_rad_s, (onset - alpha) / dt)
-            self._next_step(volume_ml)
+            if self.onset_rad is None:
+                if volume_ml < self.probe_ml and alpha < self.max_tilt_rad:
+                    return self.probe_rate_rad_s
+                self.onset_found_rad = alpha
+            else:
+                onset = self._onset()
+                if alpha < onset - 1e-9:
+                    return min(self.onset_rate_rad_s, (onset - alpha) / dt)
+            self._stage, self._settled_s, self._action = "settle", 0.0, None
+            self._recent.clear()
         if self._stage == "step":
             if alpha < self._target - 1e-9:
                 return min(self.step_rate_rad_s, (self._target - alpha) / dt)
@@ -110,10 +125,11 @@ class TiltStepSkill(ScaleTiltSkill):
             full = len(self._recent) == self._recent.maxlen
             still = full and max(self._recent) - min(self._recent) <= self.still_ml
             if still or self._settled_s >= self.max_settle_s:
-                poured = volume_ml - self._start_ml
-                self.steps.append((self._start_ml, self._action, poured))
-                if self.policy is not None:
-                    self.policy.update(self._start_ml, self._action, poured)
+                if self._action is not None:  # after a step (not the onset)
+                    poured = volume_ml - self._start_ml
+                    self.steps.append((self._start_ml, self._action, poured))
+                    if self.policy is not None:
+                        self.policy.update(self._start_ml, self._action, poured)
                 self._next_step(volume_ml)
             return 0.0
         return -BACK_RAD_S

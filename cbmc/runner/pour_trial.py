@@ -41,21 +41,26 @@ def default_frame() -> Path:
 
 @dataclass(frozen=True)
 class PourContext:
-    """One pour's situation: container, fill (fraction), goal [ml], cup start [m], seed."""
+    """One pour's situation: container, fill (fraction), goal [ml], cup start [m], seed,
+    and the liquid (a name of ``cbmc.robots.liquid.LIQUIDS``; None: the glass scene's water)."""
 
     container: str
     fill: float
     v_desired_ml: float
     cup_xy: tuple[float, float]
     scene_seed: int
+    liquid: str | None = None
 
     def config(self) -> SceneConfig:
+        from cbmc.robots.liquid import LIQUIDS
+
         return SceneConfig(
             kind="glass",
             fill=self.fill,
             container=self.container,
             cup_xy=self.cup_xy,
             seed=self.scene_seed,
+            liquid=None if self.liquid is None else LIQUIDS[self.liquid],
         )
 
 
