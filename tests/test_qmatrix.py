@@ -104,33 +104,29 @@ def _rotation(tilt: float) -> np.ndarray:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def test_the_step_skill_steps_settles_learns_and_stops_before_the_goal():
-    """A synthetic bottle that pours 10 ml per degree past 40 degrees, at once; the arm
-    follows the command exactly. The skill tilts to the onset, then takes the policy's
-    steps, each measured on the (tared) scale once it is still, updates the Q-matrix with
-    it, goes back once the next step would pass the goal, and ends the phase."""
-    from cbmc.learners.tilt_steps import TiltStepSkill
+CONTEXT = {
+    "cup_height_m": 0.1,
+    "lip_radius_m": 0.04,
+    "kappa_1_m": 20.0,
+    "volume_ml": 500.0,
+    "v_desired_ml": 120.0,
+    "density_kg_m3": 1000.0,
+}
+
+
+def _pour_synthetic(skill, onset_deg: float = 40.0, ml_per_deg: float = 10.0, goal=120.0):
+    """Run a streamed tilt skill on a synthetic bottle that pours ``ml_per_deg`` per degree
+    past ``onset_deg``, at once; the arm follows the command exactly. Returns the final tilt
+    [rad], the samples (tilt [rad], volume [ml]) and the last streamed values."""
     from cbmc.learners.tilt_stream import DONE_WAIT_S
 
-    edges = np.array([100.0, 200.0, 600.0])
-    rewards = np.full((3, 7), 30.0)  # the demonstrations said 30 ml for every step
-    policy = QMatrixPolicy(rewards, edges)
-    skill = TiltStepSkill(policy, onset_rad=math.radians(40.0), rate_hz=60.0, tolerance_m=0.0)
-    skill.reset(
-        {
-            "cup_height_m": 0.1,
-            "lip_radius_m": 0.04,
-            "kappa_1_m": 20.0,
-            "volume_ml": 500.0,
-            "v_desired_ml": 120.0,
-            "density_kg_m3": 1000.0,
-        }
-    )
+    skill.reset({**CONTEXT, "v_desired_ml": goal})
     rows = ("cup-top-behind-bottom", "cup-top-above-bottom", "wait")
     skill.begin_phase("drink-1", {f"drink-1/{r}": "tilt" for r in rows})
-    tilt, tare = 0.0, 0.25  # [rad], the scale's reading before the pour [kg]
+    tilt, tare, samples = 0.0, 0.25, []  # [rad], the scale's reading before the pour [kg]
     for _ in range(60 * 60):
-        poured = 10.0 * max(0.0, math.degrees(tilt) - 40.0)
+        poured = ml_per_deg * max(0.0, math.degrees(tilt) - onset_deg)
+        samples.append((tilt, poured))
         values = skill.update({"cup_rotation": _rotation(tilt), "scale_kg": tare + poured * 1e-3})
         h_sin, h_cos = (
             values["drink-1/cup-top-behind-bottom"][0],
@@ -140,6 +136,20 @@ def test_the_step_skill_steps_settles_learns_and_stops_before_the_goal():
         if values["drink-1/wait"] == DONE_WAIT_S:
             break
     assert values["drink-1/wait"] == DONE_WAIT_S and tilt <= math.radians(3.0)  # back upright
+    return tilt, samples, values
+
+
+def test_the_step_skill_steps_settles_learns_and_stops_before_the_goal():
+    """The skill tilts to the onset, then takes the policy's steps, each measured on the
+    (tared) scale once it is still, updates the Q-matrix with it, goes back once the next
+    step would pass the goal, and ends the phase."""
+    from cbmc.learners.tilt_steps import TiltStepSkill
+
+    edges = np.array([100.0, 200.0, 600.0])
+    rewards = np.full((3, 7), 30.0)  # the demonstrations said 30 ml for every step
+    policy = QMatrixPolicy(rewards, edges)
+    skill = TiltStepSkill(policy, onset_rad=math.radians(40.0), rate_hz=60.0, tolerance_m=0.0)
+    _pour_synthetic(skill)
     amounts = [poured for _, _, poured in skill.steps]
     degrees = [ACTIONS_DEG[a] for _, a, _ in skill.steps]
     assert amounts == pytest.approx([10.0 * d for d in degrees], abs=0.6)
@@ -147,3 +157,41 @@ def test_the_step_skill_steps_settles_learns_and_stops_before_the_goal():
     assert policy.updates  # the steps taught the Q-matrix what they really pour
     with pytest.raises(ValueError, match="a policy or a fixed action"):
         TiltStepSkill()
+
+
+def test_a_demonstration_probes_for_the_onset_then_steps_to_the_goal():
+    """``onset_rad=None``: tilt slowly until the scale has seen liquid (the demonstrator's
+    onset, within one cycle's probe of the bottle's 40 degrees), settle without counting a
+    step, then fixed 3-degree steps until the goal is in the glass."""
+    from cbmc.learners.tilt_steps import TiltStepSkill
+
+    skill = TiltStepSkill(onset_rad=None, fixed_action=1, rate_hz=60.0, tolerance_m=0.0)
+    _pour_synthetic(skill, onset_deg=40.0, goal=100.0)
+    assert skill.onset_found_rad is not None
+    assert math.degrees(skill.onset_found_rad) == pytest.approx(40.1, abs=0.2)
+    assert [a for _, a, _ in skill.steps] == [1] * len(skill.steps)
+    assert all(p == pytest.approx(30.0, abs=0.6) for _, _, p in skill.steps)
+    first, last = skill.steps[0], skill.steps[-1]
+    assert first[0] == pytest.approx(1.0, abs=1.0)  # the probe's drop, not a step
+    assert last[0] < 100.0 <= last[0] + last[2]  # stepped until the goal was reached
+
+
+def test_the_gp_regresses_the_tilt_on_the_share_poured_and_the_skill_follows_it():
+    """Two synthetic demonstrations whose tilt rises linearly with the share poured, from
+    40 and 44 degrees: the GP's mean lies between them; the skill on a bottle that starts
+    pouring at 40 degrees follows it and tilts back once the scale reads the goal."""
+    from cbmc.learners.gp_tilt import GPTiltSkill, GPTiltTrajectory
+
+    share = np.linspace(0.0, 1.0, 200)
+    traces = [(0.5 + 300.0 * share, np.radians(o + 20.0 * share)) for o in (40.0, 44.0)]
+    gp = GPTiltTrajectory().fit(traces)
+    for x in (0.1, 0.5, 0.9):
+        assert math.degrees(gp.tilt_rad(x)) == pytest.approx(42.0 + 20.0 * x, abs=0.5)
+    assert gp.fit_report()["demonstrations"] == 2
+    skill = GPTiltSkill(gp, rate_hz=60.0, tolerance_m=0.0)
+    _, samples, _ = _pour_synthetic(skill, onset_deg=40.0, ml_per_deg=10.0, goal=120.0)
+    volumes = np.array([v for _, v in samples])
+    peak = int(np.argmax(volumes))
+    assert volumes[peak] == pytest.approx(120.0, abs=7.0)  # one cycle at 0.4 rad/s: 3.8 ml
+    with pytest.raises(ValueError, match="nothing to regress"):
+        GPTiltTrajectory().fit([(np.zeros(5), np.zeros(5))])
