@@ -379,7 +379,7 @@ def _evaluate_svm(args: argparse.Namespace) -> int:
     summary = evaluate_svm(
         args.out,
         tasks=8 if args.episodes is None else args.episodes,
-        tries=args.tries,
+        tries=3 if args.tries is None else args.tries,
         workers=args.workers,
         executor=args.executor,
         seed=args.seed,
@@ -390,12 +390,30 @@ def _evaluate_svm(args: argparse.Namespace) -> int:
     return _campaign_report(args, "svm.md", failed, "tasks", summary["headline"])
 
 
+def _evaluate_qmatrix(args: argparse.Namespace) -> int:
+    from cbmc.runner.evaluation.qmatrix import evaluate_qmatrix
+
+    summary = evaluate_qmatrix(
+        args.out,
+        series=4 if args.episodes is None else args.episodes,
+        trials=4 if args.tries is None else args.tries,
+        workers=args.workers,
+        executor=args.executor,
+        seed=args.seed,
+        frame=args.frame,
+    )
+    failed = len(summary["series_failed"])
+    return _campaign_report(args, "qmatrix.md", failed, "series", summary["headline"])
+
+
 def _evaluate(args: argparse.Namespace) -> int:
 
     if args.learner == "lstm":
         return _evaluate_lstm(args)
     if args.learner == "svm":
         return _evaluate_svm(args)
+    if args.learner == "qmatrix":
+        return _evaluate_qmatrix(args)
     if args.learner in STREAMED_LEARNERS:
         return _evaluate_drinks(args)
     from cbmc.runner.evaluation.evaluate import evaluate
@@ -617,10 +635,14 @@ def build_parser() -> argparse.ArgumentParser:
         help="a paper's evaluation as a resumable campaign: rf (paper 002: Table II/III, "
         "Fig. 3), phmm / hmm-gmr (paper 004: four drinks in a row into the glass), lstm "
         "(paper 000: single pours, constant-velocity baselines, GiP), svm (paper 003: SVM "
-        "search and failure refinement onto the turntable, against the random forest)",
+        "search and failure refinement onto the turntable, against the random forest), qmatrix "
+        "(paper 001: tilt steps learned online from the scale, trials in sequence, against GP "
+        "regression)",
     )
     evaluate.add_argument(
-        "--learner", default="rf", choices=[*CAMPAIGN_LEARNERS, *STREAMED_CAMPAIGNS, "svm"]
+        "--learner",
+        default="rf",
+        choices=[*CAMPAIGN_LEARNERS, *STREAMED_CAMPAIGNS, "svm", "qmatrix"],
     )
     evaluate.add_argument(
         "--conditions",
@@ -633,13 +655,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="per condition (default 200); for phmm / hmm-gmr: four-drink sequences per "
         "learner (default 25), plus one on an unseen container; for lstm: pours per "
-        "container and model (default 15); for svm: tasks per table speed (default 8)",
+        "container and model (default 15); for svm: tasks per table speed (default 8); for "
+        "qmatrix: series (contexts) per condition (default 4)",
     )
     evaluate.add_argument(
         "--tries",
         type=arguments.count,
-        default=3,
-        help="svm: pours per task at most, the first and the refined ones",
+        default=None,
+        help="svm: pours per task at most, the first and the refined ones (default 3); "
+        "qmatrix: trials in a row per series (default 4)",
     )
     evaluate.add_argument(
         "--practice",
