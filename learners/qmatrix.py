@@ -20,6 +20,8 @@ action in a state is the amount it pours [ml] (paper 001 Sec. 10).
   from the scale after each step (paper 001 Sec. 11: where the actual amount differs from
   the predicted by more than ``threshold_ml``, the entry moves toward it by
   ``learning_rate``; 1.0 replaces it, as the paper's updated tables show).
+- ``QMatrixPolicy.fine_share(amount, goal)`` (ours): the share of a 2-degree step that the
+  Q-matrix predicts pours the rest, for a last step finer than paper 001's 2 degrees.
 - ``onset_tilt_rad(volume_ml)``: the initial tilt at which the pour begins, from the bottle's
   fill, a straight line through the demonstrations' onsets (paper 001: "depending on the
   initial amount of liquid in a bottle the algorithm determines the initial tilt angle").
@@ -126,6 +128,17 @@ class QMatrixPolicy:
         if len(fits):
             return int(fits[np.argmax(row[fits])])
         return int(allowed[np.argmin(row[allowed])])
+
+    def fine_share(self, amount_ml: float, goal_ml: float) -> float | None:
+        """Ours, beyond paper 001: the share of a 2-degree step predicted to pour what is left
+        to the goal (the state's 2-degree reward scaled by the angle: a step from a still
+        pour tips out a wedge that grows with it), in (0, 1]; None where the state has no
+        2-degree reward or nothing is left."""
+        reward = float(self.q[state_of(amount_ml, self.edges), 0])
+        left = goal_ml - amount_ml
+        if reward <= 0.0 or left <= 0.0:
+            return None
+        return min(1.0, left / reward)
 
     def update(self, amount_ml: float, action: int, poured_ml: float) -> bool:
         """After a step from ``amount_ml`` with ``action`` that poured ``poured_ml`` (the

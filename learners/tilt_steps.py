@@ -18,6 +18,10 @@ phase begins; the tilt streamed through ``TiltStream`` into the QP). Stages:
    scale's change; the policy is updated with it (paper 001's online update);
 4. back to 2 unless the policy's next step would pass the goal (or the goal is reached,
    or ``max_steps`` were taken, or the tilt would pass ``max_tilt_rad``): then back upright.
+   With ``fine_steps=n`` (ours, beyond paper 001, whose finest step is 2 degrees) up to n
+   finer steps come first while more than ``fine_min_ml`` is left: each a share of a
+   2-degree step, ``policy.fine_share``, settled and read like the others; they are kept in
+   ``fine_steps`` (amount before, share, amount poured) and do not update the Q-matrix.
 
 ``steps`` keeps every step as (amount before [ml], action index, amount poured [ml]): a
 demonstration's steps are what ``qmatrix.reward_matrix`` learns from. Plain floats.
@@ -56,6 +60,8 @@ class TiltStepSkill(ScaleTiltSkill):
         max_tilt_rad: float = math.radians(130.0),
         probe_rate_rad_s: float = 0.1,
         probe_ml: float = 1.0,
+        fine_steps: int = 0,
+        fine_min_ml: float = 1.5,
         **skill: Any,
     ) -> None:
         super().__init__(**skill)
@@ -69,13 +75,18 @@ class TiltStepSkill(ScaleTiltSkill):
         self.max_settle_s = max_settle_s
         self.max_steps, self.max_tilt_rad = max_steps, max_tilt_rad
         self.probe_rate_rad_s, self.probe_ml = probe_rate_rad_s, probe_ml
+        if fine_steps and policy is None:
+            raise ValueError("fine steps are sized by a policy's Q-matrix")
+        self.fine_steps_max, self.fine_min_ml = fine_steps, fine_min_ml
         self.steps: list[tuple[float, int, float]] = []
+        self.fine_steps: list[tuple[float, float, float]] = []
         self.onset_found_rad: float | None = None
 
     def begin_pour(self) -> None:
         if self._phase is None:
             return
         self._stage, self.steps, self.onset_found_rad = "onset", [], None
+        self.fine_steps, self._share = [], None
         self._target, self._start_ml = 0.0, 0.0
         self._action: int | None = None
         self._recent: deque[float] = deque(maxlen=max(2, round(self.still_s * self.rate_hz)))
@@ -95,11 +106,19 @@ class TiltStepSkill(ScaleTiltSkill):
             action = self.policy.choose(amount_ml, goal)
             predicted = self.policy.q[state_of(amount_ml, self.policy.edges), action]
             stop = amount_ml + max(predicted, 0.0) > goal + self.goal_slack_ml
-        target = self._stream.alpha_rad + math.radians(ACTIONS_DEG[action])
+        share = None
+        if stop and len(self.fine_steps) < self.fine_steps_max:
+            assert self.policy is not None
+            if goal - amount_ml > self.fine_min_ml:
+                share = self.policy.fine_share(amount_ml, goal)
+            stop, action = share is None, 0
+        degrees = ACTIONS_DEG[action] * (1.0 if share is None else share)
+        target = self._stream.alpha_rad + math.radians(degrees)
         if stop or len(self.steps) >= self.max_steps or target > self.max_tilt_rad:
             self._stage = "back"
             return
         self._stage, self._target, self._start_ml, self._action = "step", target, amount_ml, action
+        self._share = share
 
     def command(self, tilt_rad: float, volume_ml: float) -> float:
         dt, alpha = 1.0 / self.rate_hz, self._stream.alpha_rad
@@ -125,8 +144,10 @@ class TiltStepSkill(ScaleTiltSkill):
             full = len(self._recent) == self._recent.maxlen
             still = full and max(self._recent) - min(self._recent) <= self.still_ml
             if still or self._settled_s >= self.max_settle_s:
-                if self._action is not None:  # after a step (not the onset)
-                    poured = volume_ml - self._start_ml
+                poured = volume_ml - self._start_ml
+                if self._share is not None:  # a fine step: kept apart, no update
+                    self.fine_steps.append((self._start_ml, self._share, poured))
+                elif self._action is not None:  # after a step (not the onset)
                     self.steps.append((self._start_ml, self._action, poured))
                     if self.policy is not None:
                         self.policy.update(self._start_ml, self._action, poured)

@@ -195,3 +195,31 @@ def test_the_gp_regresses_the_tilt_on_the_share_poured_and_the_skill_follows_it(
     assert volumes[peak] == pytest.approx(120.0, abs=7.0)  # one cycle at 0.4 rad/s: 3.8 ml
     with pytest.raises(ValueError, match="nothing to regress"):
         GPTiltTrajectory().fit([(np.zeros(5), np.zeros(5))])
+
+
+def test_fine_steps_pour_the_rest_that_a_2_degree_step_would_pass():
+    """Ours, beyond paper 001: once the next step would pass the goal, up to three steps of
+    a share of 2 degrees (sized by the Q-matrix's 2-degree reward) pour the rest; they do
+    not update the Q-matrix. The bottle pours 10 ml a degree; the matrix says 30 ml a step,
+    so each fine step pours two thirds of what is left."""
+    from cbmc.learners.tilt_steps import TiltStepSkill
+
+    edges = np.array([100.0, 200.0, 600.0])
+    policy = QMatrixPolicy(np.full((3, 7), 30.0), edges)
+    coarse = TiltStepSkill(policy, onset_rad=math.radians(40.0), rate_hz=60.0, tolerance_m=0.0)
+    _pour_synthetic(coarse, goal=125.0)
+    coarse_total = sum(p for _, _, p in coarse.steps)
+    policy = QMatrixPolicy(np.full((3, 7), 30.0), edges)
+    skill = TiltStepSkill(
+        policy, onset_rad=math.radians(40.0), fine_steps=3, rate_hz=60.0, tolerance_m=0.0
+    )
+    _pour_synthetic(skill, goal=125.0)
+    total = sum(p for _, _, p in skill.steps) + sum(p for _, _, p in skill.fine_steps)
+    assert abs(total - 125.0) < abs(coarse_total - 125.0)
+    assert abs(total - 125.0) <= 2.0 and total <= 125.0 + 0.6
+    assert 1 <= len(skill.fine_steps) <= 3
+    assert all(0.0 < share <= 1.0 for _, share, _ in skill.fine_steps)
+    updated = {(s, a) for s, a, _, _ in policy.updates}
+    assert len(policy.updates) == len(updated)  # one update per entry: the fine steps made none
+    with pytest.raises(ValueError, match="sized by a policy"):
+        TiltStepSkill(fixed_action=0, fine_steps=2)

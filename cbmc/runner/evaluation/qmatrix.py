@@ -23,6 +23,9 @@ The campaign under ``out``:
    updates are paper 001's learning; each series starts from the demonstrations' matrix).
    ``qmatrix-7-batter``: the water-trained ``qmatrix-7`` on batter (paper 001's soft-drink
    experiment ran a second liquid). ``gp``: one trial per context (it does not learn).
+   ``qmatrix-7-fine`` (ours, beyond the paper): ``qmatrix-7`` with up to ``FINE_STEPS``
+   last steps finer than 2 degrees, sized by the Q-matrix to pour what is left
+   (``TiltStepSkill(fine_steps=...)``).
 
 A trial's error is what the particles put in the glass minus the goal [ml] (the scale's
 reading is kept beside it; the learners only see the scale). Resumable: a ledger line per
@@ -68,7 +71,8 @@ DEMO_GOAL_ML = 320.0
 FILL_RANGE = (0.84, 0.92)  # 399-437 ml in the mug
 GOAL_RANGE_ML = (250.0, 320.0)
 POUR_TIMEOUT_S = 90.0  # pour-stream.yaml's 40 s leave too little room for 20+ steps
-CONDITIONS = ("qmatrix-7", "qmatrix-2", "qmatrix-7-batter", "gp")
+CONDITIONS = ("qmatrix-7", "qmatrix-2", "qmatrix-7-batter", "gp", "qmatrix-7-fine")
+FINE_STEPS = 3  # qmatrix-7-fine's finer last steps at most
 DEMO_STREAM, EVAL_STREAM = 0x001D, 0x001E
 TRACE_EVERY = 6  # a demonstration's trace kept at 10 Hz (of the 60 Hz recording)
 DEMO_KEYS = ("fill", "v_initial_ml", "poured_ml", "spilled_ml", "onset_rad")
@@ -162,6 +166,9 @@ def trial_line(result: Any, pour: Any, context: PourContext, skill: Any) -> dict
     if isinstance(skill, TiltStepSkill):
         line["steps"] = [[round(a, 2), int(k), round(p, 2)] for a, k, p in skill.steps]
         line["actions_deg"] = [ACTIONS_DEG[k] for _, k, _ in skill.steps]
+        line["fine_steps"] = [
+            [round(a, 2), round(f, 4), round(p, 2)] for a, f, p in skill.fine_steps
+        ]
     return line
 
 
@@ -188,9 +195,10 @@ def run_step_spec(spec: StepPourSpec) -> dict[str, Any]:
         if spec.condition == "gp":
             skill: Any = GPTiltSkill(models["gp"])
         else:
-            key = spec.condition.removesuffix("-batter")
+            key = spec.condition.removesuffix("-batter").removesuffix("-fine")
             policy = QMatrixPolicy(models[key], models["edges"])
-            skill = TiltStepSkill(policy, onset_rad=models["onset"])
+            fine = FINE_STEPS if spec.condition.endswith("-fine") else 0
+            skill = TiltStepSkill(policy, onset_rad=models["onset"], fine_steps=fine)
         for t, context in enumerate(spec.contexts):
             before = len(skill.policy.updates) if isinstance(skill, TiltStepSkill) else 0
             result, pour = run_pour(frame, context, skill, f"{spec.name}_trial{t + 1}")
@@ -381,9 +389,15 @@ def evaluate_qmatrix(
                 "mean_abs_error_ml"
             ),
         }
+        fine = by_condition["qmatrix-7-fine"]
+        summary["headline_fine"] = {
+            "first_trial_mean_abs_error_ml": fine.get("trial_1", {}).get("mean_abs_error_ml"),
+            "after_updates_mean_abs_error_ml": fine.get(last, {}).get("mean_abs_error_ml"),
+        }
         summary["headline_note"] = (
             f"qmatrix-7 (seven demonstrations); after updates = its trial {trials} of each "
-            "series; other liquid = qmatrix-7 (water-trained) on batter"
+            "series; other liquid = qmatrix-7 (water-trained) on batter; headline_fine: "
+            "ours, qmatrix-7 with finer last steps"
         )
         with atomic_path(out / "summary.json") as tmp:
             tmp.write_text(json.dumps(summary, indent=1), encoding="utf-8")
