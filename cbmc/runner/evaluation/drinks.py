@@ -32,6 +32,7 @@ from cbmc.runner.evaluation.campaign import (
     read_errors,
     run_resumable,
 )
+from cbmc.runner.evaluation.report import markdown_table
 
 COMPARED = {"phmm": ("phmm", "phmm-3demos", "hmm-gmr"), "hmm-gmr": ("hmm-gmr",)}
 """The conditions a campaign runs for ``--learner``: the PHMM from one demonstration, from
@@ -266,26 +267,37 @@ def summarise(lines: Sequence[dict[str, Any]], learners: Sequence[str]) -> dict[
 
 def drinks_markdown(summary: dict[str, Any]) -> str:
     """The table per drink index (1st-4th) for each learner."""
-    lines = [
-        "| learner | drink | drinks | failed | mean abs error [ml] | mean error [ml] | SD [ml] | "
-        "spilled drinks | mean spilled [ml] | mean abs error, failed included [ml] |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for learner, block in summary["by_learner"].items():
+    header = (
+        "learner",
+        "drink",
+        "drinks",
+        "failed",
+        "mean abs error [ml]",
+        "mean error [ml]",
+        "SD [ml]",
+        "spilled drinks",
+        "mean spilled [ml]",
+        "mean abs error, failed included [ml]",
+    )
+    keys = (
+        "mean_abs_error_ml",
+        "mean_error_ml",
+        "sd_error_ml",
+        "spilled_drinks",
+        "mean_spilled_ml",
+        "mean_abs_error_with_failed_ml",
+    )
+    rows = [
+        (learner, label, stats.get("drinks", 0), stats.get("failed_drinks", 0))
+        + tuple(stats.get(k, "-") for k in keys)
+        for learner, block in summary["by_learner"].items()
         for label, stats in [
             *block["by_drink"].items(),
             ("all", block["all"]),
             ("unseen container", block["unseen_container"]),
-        ]:
-            lines.append(
-                f"| {learner} | {label} | {stats.get('drinks', 0)} | "
-                f"{stats.get('failed_drinks', 0)} | "
-                f"{stats.get('mean_abs_error_ml', '-')} | {stats.get('mean_error_ml', '-')} | "
-                f"{stats.get('sd_error_ml', '-')} | {stats.get('spilled_drinks', '-')} | "
-                f"{stats.get('mean_spilled_ml', '-')} | "
-                f"{stats.get('mean_abs_error_with_failed_ml', '-')} |"
-            )
-    return "\n".join(lines) + "\n"
+        ]
+    ]
+    return markdown_table(header, rows)
 
 
 def evaluate_drinks(

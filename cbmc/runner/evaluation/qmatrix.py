@@ -63,6 +63,7 @@ from cbmc.runner.evaluation.campaign import (
     read_errors,
     run_resumable,
 )
+from cbmc.runner.evaluation.report import markdown_table
 from cbmc.runner.pour_trial import POUR_PHASE, PourContext, default_frame, run_pour
 
 CONTAINER = "mug"  # 475 ml, 8.2 cm opening: ~8-17 ml a 2-degree step, no spill at 2 deg
@@ -290,30 +291,36 @@ def summarise(lines: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 
 def qmatrix_markdown(summary: dict[str, Any]) -> str:
+    """The table per condition and trial index."""
+    header = (
+        "condition",
+        "trial",
+        "trials",
+        "failed",
+        "mean abs error [ml]",
+        "mean error [ml]",
+        "SD [ml]",
+        "spilled trials",
+        "mean spilled [ml]",
+        "mean steps",
+        "mean updates",
+    )
+    keys = (
+        "mean_abs_error_ml",
+        "mean_error_ml",
+        "sd_error_ml",
+        "spilled_trials",
+        "mean_spilled_ml",
+        "mean_steps",
+        "mean_updates",
+    )
     rows = [
-        "| condition | trial | trials | failed | mean abs error [ml] | mean error [ml] | SD [ml] "
-        "| spilled trials | mean spilled [ml] | mean steps | mean updates |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        (condition, label.removeprefix("trial_"), s["trials"], s["failed"])
+        + tuple(s.get(k) for k in keys)
+        for condition, by_trial in summary["by_condition"].items()
+        for label, s in by_trial.items()
     ]
-    for condition, by_trial in summary["by_condition"].items():
-        for label, s in by_trial.items():
-            rows.append(
-                f"| {condition} | {label.removeprefix('trial_')} | {s['trials']} | {s['failed']} | "
-                + " | ".join(
-                    str(s.get(k, "-"))
-                    for k in (
-                        "mean_abs_error_ml",
-                        "mean_error_ml",
-                        "sd_error_ml",
-                        "spilled_trials",
-                        "mean_spilled_ml",
-                        "mean_steps",
-                        "mean_updates",
-                    )
-                )
-                + " |"
-            )
-    return "\n".join(rows) + "\n"
+    return markdown_table(header, rows)
 
 
 def evaluate_qmatrix(

@@ -119,6 +119,14 @@ def _fmt(value: Any, digits: int = 2, signed: bool = False) -> str:
     return f"{value:+.{digits}f}" if signed else f"{value:.{digits}f}"
 
 
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A Markdown table: the header's cells, then one line per row (a None cell as '-')."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in rows:
+        lines.append("| " + " | ".join("-" if c is None else str(c) for c in row) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def table2_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
     header = (
         "| Actor | Episodes | With pouring | With spilling | Mean spilled, spilling eps (ml) "

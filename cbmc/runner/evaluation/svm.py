@@ -51,6 +51,7 @@ from cbmc.runner.evaluation.campaign import (
     read_errors,
     run_resumable,
 )
+from cbmc.runner.evaluation.report import markdown_table
 from cbmc.runner.turntable import (
     CONTEXT,
     SPILL_TOLERANCE_ML,
@@ -259,21 +260,34 @@ def summarise(lines: Sequence[dict[str, Any]], tries: int) -> dict[str, Any]:
 def svm_markdown(summary: dict[str, Any]) -> str:
     """The table per table speed for both learners."""
     tries = summary["settings"]["tries"]
+    header = (
+        "learner",
+        "table speed [rad/s]",
+        "tasks",
+        "first-try success",
+        f"success within {tries} tries",
+        "mean tries",
+        "first try mean abs penalty [ml]",
+        "cut short pours",
+        "pours misjudged by sensors",
+        "pours spilling over 3 ml",
+    )
+    keys = (
+        "tasks",
+        "first_try_success_rate",
+        "success_rate_within_tries",
+        "mean_tries",
+        "first_try_mean_abs_penalty_ml",
+        "cut_short_pours",
+        "pours_misjudged_by_sensors",
+        "pours_over_spill_tolerance",
+    )
     rows = [
-        f"| learner | table speed [rad/s] | tasks | first-try success | success within {tries} "
-        "tries | mean tries | first try mean abs penalty [ml] | cut short pours | "
-        "pours misjudged by sensors | pours spilling over 3 ml |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        (learner, label, *(s[k] for k in keys))
+        for learner, block in summary["by_learner"].items()
+        for label, s in [*block["by_speed"].items(), ("all", block["all"])]
     ]
-    for learner, block in summary["by_learner"].items():
-        for label, s in [*block["by_speed"].items(), ("all", block["all"])]:
-            rows.append(
-                f"| {learner} | {label} | {s['tasks']} | {s['first_try_success_rate']} | "
-                f"{s['success_rate_within_tries']} | {s['mean_tries']} | "
-                f"{s['first_try_mean_abs_penalty_ml']} | {s['cut_short_pours']} | "
-                f"{s['pours_misjudged_by_sensors']} | {s['pours_over_spill_tolerance']} |"
-            )
-    return "\n".join(rows) + "\n"
+    return markdown_table(header, rows)
 
 
 def evaluate_svm(
