@@ -13,12 +13,17 @@ is one linear interpolation.
 ``GPTiltSkill`` (a ``ScaleTiltSkill``: the command goes through ``TiltStream`` into the QP)
 follows it: the tilt target is the mean at x = scale / goal, reached at ``gain_1_s`` within
 ``max_rate_rad_s``; once the scale reads the goal it tilts back upright. It has no step and
-no online update: the trajectory is what the demonstrations did.
+no online update: the trajectory is what the demonstrations did. The tilt alone does not
+know the fill: from a bottle less full than the demonstrations' the regressed start lies
+below the onset, nothing pours and x never grows. With ``onsets`` (ours, beyond paper
+001's GP) the regression is of the tilt past each demonstration's onset, and the skill adds
+the onset for its own fill (``onset_rad``: a function of the volume [ml], e.g.
+``qmatrix.onset_tilt_rad``, the Q-matrix's line).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -38,13 +43,20 @@ class GPTiltTrajectory:
     def __init__(self, onset_ml: float = 1.0, seed: int = 0) -> None:
         self.onset_ml, self.seed = onset_ml, seed
 
-    def fit(self, traces: Sequence[tuple[Sequence[float], Sequence[float]]]) -> GPTiltTrajectory:
-        """``traces``: per demonstration (scale [ml], tilt [rad]) sampled over the pour."""
+    def fit(
+        self,
+        traces: Sequence[tuple[Sequence[float], Sequence[float]]],
+        onsets_rad: Sequence[float] | None = None,
+    ) -> GPTiltTrajectory:
+        """``traces``: per demonstration (scale [ml], tilt [rad]) sampled over the pour;
+        ``onsets_rad``: each one's onset tilt, to regress the tilt past it instead."""
+        if onsets_rad is not None and len(onsets_rad) != len(traces):
+            raise ValueError(f"{len(onsets_rad)} onsets for {len(traces)} demonstrations")
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
         xs, ys = [], []
-        for scale, tilt in traces:
+        for i, (scale, tilt) in enumerate(traces):
             scale, tilt = np.asarray(scale, dtype=float), np.asarray(tilt, dtype=float)
             if scale.shape != tilt.shape or scale.ndim != 1:
                 raise ValueError("a trace needs scale and tilt samples of one length")
@@ -53,7 +65,7 @@ class GPTiltTrajectory:
                 raise ValueError(f"a demonstration poured {final:.1f} ml: nothing to regress")
             poured = scale >= self.onset_ml
             xs.append(np.clip(scale[poured] / final, 0.0, 1.0))
-            ys.append(tilt[poured])
+            ys.append(tilt[poured] - (0.0 if onsets_rad is None else onsets_rad[i]))
         if not xs:
             raise ValueError("the GP needs one demonstration or more")
         x, y = np.concatenate(xs), np.concatenate(ys)
@@ -64,6 +76,7 @@ class GPTiltTrajectory:
         self.grid_ = np.linspace(0.0, 1.0, GRID)
         self.mean_rad_ = self.gp_.predict(self.grid_[:, None])
         self.n_samples_, self.n_demos_ = int(len(keep)), len(xs)
+        self.relative_ = onsets_rad is not None
         return self
 
     def tilt_rad(self, share: float) -> float:
@@ -76,6 +89,7 @@ class GPTiltTrajectory:
             "demonstrations": self.n_demos_,
             "samples": self.n_samples_,
             "kernel": str(self.gp_.kernel_),
+            "past_the_onset": self.relative_,
             "tilt_at_start_deg": round(float(np.degrees(self.mean_rad_[0])), 2),
             "tilt_at_goal_deg": round(float(np.degrees(self.mean_rad_[-1])), 2),
         }
@@ -87,6 +101,7 @@ class GPTiltSkill(ScaleTiltSkill):
     def __init__(
         self,
         trajectory: GPTiltTrajectory,
+        onset_rad: Callable[[float], float] | None = None,
         gain_1_s: float = 4.0,
         max_rate_rad_s: float = 0.4,
         **skill: Any,
@@ -94,17 +109,24 @@ class GPTiltSkill(ScaleTiltSkill):
         super().__init__(**skill)
         if gain_1_s <= 0.0 or max_rate_rad_s <= 0.0:
             raise ValueError("the GP skill's gain and rate must be positive")
+        if trajectory.relative_ != (onset_rad is not None):
+            raise ValueError("a GP of the tilt past the onset needs the onset, and only it")
         self.trajectory, self.gain_1_s, self.max_rate_rad_s = trajectory, gain_1_s, max_rate_rad_s
+        self.onset_rad = onset_rad
 
     def begin_pour(self) -> None:
         self._back = False
+        volume = self.context_["volume_ml"]
+        self._offset_rad = 0.0 if self.onset_rad is None else float(self.onset_rad(volume))
 
     def command(self, tilt_rad: float, volume_ml: float) -> float:
         goal = self.context_["v_desired_ml"]
         if self._back or volume_ml >= goal:
             self._back = True
             return -BACK_RAD_S
-        target = self.trajectory.tilt_rad(volume_ml / goal if goal > 0.0 else 1.0)
+        target = self._offset_rad + self.trajectory.tilt_rad(
+            volume_ml / goal if goal > 0.0 else 1.0
+        )
         error = target - self._stream.alpha_rad
         return float(np.clip(self.gain_1_s * error, -self.max_rate_rad_s, self.max_rate_rad_s))
 

@@ -322,6 +322,20 @@ class PouringPlant:
     def counts(self) -> ParticleCounts:
         return self.classifier.counts()
 
+    def in_target_ml(self) -> float:
+        """Ground truth, for evaluation only: the liquid inside the target region now, at
+        rest (poured) or still moving [ml]. A batter's frictional spheres can jitter in the
+        glass long after the pour (on the scale, not yet at rest), so after a pour this is
+        what the glass holds; ``counts().poured`` counts only the resting."""
+        poured = np.flatnonzero(self.classifier.state == ParticleState.POURED)
+        in_scene = int(np.count_nonzero(self._in_scene[poured]))  # not a glass served before
+        return self.ml(in_scene + len(self._moving_in_target()))
+
+    def _moving_in_target(self) -> np.ndarray:
+        """The particles in flight inside the target region (indices)."""
+        moving = np.flatnonzero(self.classifier.state == ParticleState.IN_FLIGHT)
+        return moving[self.classifier.target.contains(self.particle_positions()[moving])]
+
     @property
     def steps(self) -> int:
         """Plant steps since the last reset."""
@@ -443,9 +457,7 @@ class PouringPlant:
         if self.scale_sensor is None:
             raise ValueError(f"scene {self.scene.config.kind!r} has no glass on a scale")
         state = self.classifier.state
-        moving = np.flatnonzero(state == ParticleState.IN_FLIGHT)
-        inside = moving[self.classifier.target.contains(self.particle_positions()[moving])]
-        state[inside] = ParticleState.POURED  # carried away in the glass
+        state[self._moving_in_target()] = ParticleState.POURED  # carried away in the glass
         poured = np.flatnonzero(state == ParticleState.POURED)
         taken = poured[self._in_scene[poured]]
         self._out_of_scene(taken)

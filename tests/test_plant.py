@@ -420,3 +420,25 @@ def test_a_diverging_simulation_stops_with_a_clear_error():
             plant.step(np.zeros(7))
     plant.reset()  # a fresh start is fine
     plant.step(np.zeros(7))
+
+
+def test_what_is_inside_the_glass_counts_whether_or_not_it_rests():
+    """``in_target_ml`` (evaluation only): two particles moved into the glass and marked in
+    flight (a batter that still jitters there), one marked poured, one in flight outside:
+    three are in the glass; ``counts().poured`` has only the resting one."""
+    from cbmc.robots.liquid import ParticleState
+
+    plant = PouringPlant(build_scene(SceneConfig(kind="glass", fill=0.3)))
+    region = plant.classifier.target
+    inside = np.array([*region.center_xy, 0.5 * (region.z_min + region.z_max)])
+    start = plant.scene.particle_start
+    qpos = plant.data.qpos[plant._particle_qpos].reshape(-1, 3)
+    for i, state in enumerate(
+        (ParticleState.IN_FLIGHT, ParticleState.IN_FLIGHT, ParticleState.POURED)
+    ):
+        qpos[i] = inside + [0.01 * i, 0.0, 0.0] - start[i]
+        plant.classifier.state[i] = state
+    plant.data.qpos[plant._particle_qpos] = qpos.ravel()
+    plant.classifier.state[3] = ParticleState.IN_FLIGHT  # still where it started: outside
+    assert plant.in_target_ml() == pytest.approx(plant.ml(3))
+    assert plant.counts().poured == 1

@@ -223,3 +223,30 @@ def test_fine_steps_pour_the_rest_that_a_2_degree_step_would_pass():
     assert len(policy.updates) == len(updated)  # one update per entry: the fine steps made none
     with pytest.raises(ValueError, match="sized by a policy"):
         TiltStepSkill(fixed_action=0, fine_steps=2)
+
+
+def test_the_gp_past_the_onset_pours_from_a_bottle_less_full_than_the_demonstrations():
+    """Ours: demonstrations that began pouring at 40 and 44 degrees. Paper 001's GP starts
+    near 42 degrees; a bottle that only pours past 50 degrees never starts (the scale stays
+    at 0, so the target does not move). Regressed past each onset and given the onset of
+    its own fill (50 degrees: a probe finds it once liquid has flowed, here from 49), the
+    skill pours to the goal."""
+    from cbmc.learners.gp_tilt import GPTiltSkill, GPTiltTrajectory
+
+    share = np.linspace(0.0, 1.0, 200)
+    onsets = (40.0, 44.0)
+    traces = [(0.5 + 300.0 * share, np.radians(o + 20.0 * share)) for o in onsets]
+    plain = GPTiltSkill(GPTiltTrajectory().fit(traces), rate_hz=60.0, tolerance_m=0.0)
+    plain.reset({**CONTEXT, "v_desired_ml": 120.0})
+    rows = ("cup-top-behind-bottom", "cup-top-above-bottom", "wait")
+    plain.begin_phase("drink-1", {f"drink-1/{r}": "tilt" for r in rows})
+    for _ in range(600):
+        values = plain.update({"cup_rotation": _rotation(plain._stream.alpha_rad), "scale_kg": 0.0})
+    assert math.degrees(plain._stream.alpha_rad) == pytest.approx(42.0, abs=0.5)  # stuck
+    past = GPTiltTrajectory().fit(traces, np.radians(onsets))
+    skill = GPTiltSkill(past, onset_rad=lambda volume: math.radians(50.0), tolerance_m=0.0)
+    _, samples, _ = _pour_synthetic(skill, onset_deg=49.0, goal=120.0)
+    assert max(v for _, v in samples) == pytest.approx(120.0, abs=7.0)
+    assert past.fit_report()["past_the_onset"] and values["drink-1/wait"] > 0.0
+    with pytest.raises(ValueError, match="needs the onset"):
+        GPTiltSkill(past)

@@ -91,7 +91,8 @@ def test_the_summary_counts_per_trial_index_and_leaves_failed_trials_out():
             "ok": ok,
             "spilled_ml": 0.0,
             "scale_ml": 300.0 + error,
-            "poured_ml": 300.0 + error,
+            "v_desired_ml": 300.0,
+            "in_glass_ml": 300.0 + error,
             "steps": [[0.0, 0, 1.0]] * 4,
             "updates": 2,
         }
@@ -104,6 +105,8 @@ def test_the_summary_counts_per_trial_index_and_leaves_failed_trials_out():
     assert out["trial_1"]["mean_abs_error_ml"] == 8.0 and out["trial_1"]["mean_error_ml"] == -2.0
     assert out["trial_2"] == {**out["trial_2"], "trials": 1, "failed": 1, "mean_abs_error_ml": 2.0}
     assert out["all"]["trials"] == 3 and out["all"]["mean_steps"] == 4.0
+    assert out["trial_2"]["mean_abs_error_with_failed_ml"] == 1.5  # what the glass got
+    assert out["trial_1"]["mean_abs_scale_error_ml"] == 8.0
 
 
 def test_the_pour_phase_gets_room_for_many_steps_and_a_frame_without_one_is_refused(tmp_path):

@@ -14,6 +14,7 @@ only). A practice pour (``cbmc practice``) becomes training data that way.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -131,20 +132,25 @@ class PourRecorder:
 
 
 def run_pour(
-    frame: Any, context: PourContext, learner: Any, name: str = "pour"
+    frame: Any,
+    context: PourContext,
+    learner: Any,
+    name: str = "pour",
+    watchers: Callable[[Any], Sequence[Any]] | None = None,
 ) -> tuple[DrinksResult, Pour]:
     """One pour with the streamed ``learner`` (reset with the container's context and the
     goal); the result and the recording (attributes: the setting as the data set names it,
-    the goal, the outcome from the particles and the scale)."""
+    the goal, the outcome from the particles and the scale). ``watchers(plant)``: more
+    monitors beside the recorder."""
     config = context.config()
     told = {**learner_context(config), "v_desired_ml": context.v_desired_ml}
     made: list[PourRecorder] = []
 
-    def watchers(plant: Any) -> list[PourRecorder]:
+    def monitors(plant: Any) -> list[Any]:
         made.append(PourRecorder(plant, rate_hz=float(getattr(learner, "rate_hz", 60.0))))
-        return made
+        return [made[0], *(watchers(plant) if watchers is not None else ())]
 
-    result = run_drinks(frame, config, learner, context=told, watchers=watchers)
+    result = run_drinks(frame, config, learner, context=told, watchers=monitors)
     drink = result.drinks[0] if result.drinks else None
     recorder = made[0]
     cup = config.cup

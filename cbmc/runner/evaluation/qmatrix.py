@@ -25,10 +25,14 @@ The campaign under ``out``:
    experiment ran a second liquid). ``gp``: one trial per context (it does not learn).
    ``qmatrix-7-fine`` (ours, beyond the paper): ``qmatrix-7`` with up to ``FINE_STEPS``
    last steps finer than 2 degrees, sized by the Q-matrix to pour what is left
-   (``TiltStepSkill(fine_steps=...)``).
+   (``TiltStepSkill(fine_steps=...)``). ``gp-onset`` (ours): the GP of the tilt past each
+   demonstration's onset, poured from the onset line's tilt for the fill (paper 001's GP
+   does not know the fill, and from a less full bottle it never reaches the onset).
 
-A trial's error is what the particles put in the glass minus the goal [ml] (the scale's
-reading is kept beside it; the learners only see the scale). Resumable: a ledger line per
+A trial's error is what the particles put in the glass minus the goal [ml]: those inside it
+at the end, at rest or still moving (``PouringPlant.in_target_ml``: a batter jitters there
+long after the pour); the scale's reading is kept beside it, the learners only see the
+scale. Resumable: a ledger line per
 demonstration and per series.
 """
 
@@ -72,7 +76,8 @@ DEMO_GOAL_ML = 320.0
 FILL_RANGE = (0.84, 0.92)  # 399-437 ml in the mug
 GOAL_RANGE_ML = (250.0, 320.0)
 POUR_TIMEOUT_S = 90.0  # pour-stream.yaml's 40 s leave too little room for 20+ steps
-CONDITIONS = ("qmatrix-7", "qmatrix-2", "qmatrix-7-batter", "gp", "qmatrix-7-fine")
+CONDITIONS = ("qmatrix-7", "qmatrix-2", "qmatrix-7-batter", "gp", "qmatrix-7-fine", "gp-onset")
+MODEL_KEYS = ("edges", "qmatrix-7", "qmatrix-2", "onset", "gp", "gp-onset")
 FINE_STEPS = 3  # qmatrix-7-fine's finer last steps at most
 DEMO_STREAM, EVAL_STREAM = 0x001D, 0x001E
 TRACE_EVERY = 6  # a demonstration's trace kept at 10 Hz (of the 60 Hz recording)
@@ -139,7 +144,7 @@ def series_specs(
     specs = []
     for condition in CONDITIONS:
         liquid = "batter" if condition.endswith("-batter") else None
-        n = 1 if condition == "gp" else trials
+        n = 1 if condition.startswith("gp") else trials
         for i in range(series):
             contexts = series_contexts(seed, i, n, liquid)
             specs.append(
@@ -148,9 +153,22 @@ def series_specs(
     return specs
 
 
-def trial_line(result: Any, pour: Any, context: PourContext, skill: Any) -> dict[str, Any]:
-    """One pour's account: particles (truth) and the scale (what the robot read)."""
+def pour_once(
+    frame: Any, context: PourContext, skill: Any, name: str
+) -> tuple[dict[str, Any], Any]:
+    """One pour: its account (particles, the truth, and the scale, what the robot read) and
+    its recording. ``in_glass_ml``: the particles inside the glass at the end, at rest or
+    not (a batter still jitters there; ``poured_ml`` counts the resting only); the error is
+    its."""
+    plants: list[Any] = []
+
+    def keep_plant(plant: Any) -> list[Any]:
+        plants.append(plant)
+        return []
+
+    result, pour = run_pour(frame, context, skill, name, watchers=keep_plant)
     drink = pour.attrs
+    in_glass = plants[0].in_target_ml()
     line = {
         "fill": context.fill,
         "liquid": context.liquid or "water",
@@ -159,7 +177,8 @@ def trial_line(result: Any, pour: Any, context: PourContext, skill: Any) -> dict
         "poured_ml": round(drink["poured_ml"], 2),
         "spilled_ml": round(drink["spilled_ml"], 2),
         "scale_ml": round(drink["scale_ml"], 2),
-        "error_ml": round(drink["poured_ml"] - context.v_desired_ml, 2),
+        "in_glass_ml": round(in_glass, 2),
+        "error_ml": round(in_glass - context.v_desired_ml, 2),
         "ended_by": drink["ended_by"],
         "ok": bool(result.episode.ok and drink["ended_by"] == "converged"),
         "wall_time_s": round(result.episode.wall_time_s, 2),
@@ -170,7 +189,7 @@ def trial_line(result: Any, pour: Any, context: PourContext, skill: Any) -> dict
         line["fine_steps"] = [
             [round(a, 2), round(f, 4), round(p, 2)] for a, f, p in skill.fine_steps
         ]
-    return line
+    return line, pour
 
 
 def run_step_spec(spec: StepPourSpec) -> dict[str, Any]:
@@ -181,8 +200,7 @@ def run_step_spec(spec: StepPourSpec) -> dict[str, Any]:
         frame = step_frame(spec.frame_path or None)
         if spec.action is not None:
             skill = TiltStepSkill(onset_rad=None, fixed_action=spec.action)
-            result, pour = run_pour(frame, spec.contexts[0], skill, spec.name)
-            line = trial_line(result, pour, spec.contexts[0], skill)
+            line, pour = pour_once(frame, spec.contexts[0], skill, spec.name)
             trace = pour.steps[::TRACE_EVERY]
             line.update(
                 action=spec.action,
@@ -195,6 +213,8 @@ def run_step_spec(spec: StepPourSpec) -> dict[str, Any]:
         trials = []
         if spec.condition == "gp":
             skill: Any = GPTiltSkill(models["gp"])
+        elif spec.condition == "gp-onset":
+            skill = GPTiltSkill(models["gp-onset"], onset_rad=models["onset"])
         else:
             key = spec.condition.removesuffix("-batter").removesuffix("-fine")
             policy = QMatrixPolicy(models[key], models["edges"])
@@ -202,8 +222,7 @@ def run_step_spec(spec: StepPourSpec) -> dict[str, Any]:
             skill = TiltStepSkill(policy, onset_rad=models["onset"], fine_steps=fine)
         for t, context in enumerate(spec.contexts):
             before = len(skill.policy.updates) if isinstance(skill, TiltStepSkill) else 0
-            result, pour = run_pour(frame, context, skill, f"{spec.name}_trial{t + 1}")
-            line = trial_line(result, pour, context, skill)
+            line, _ = pour_once(frame, context, skill, f"{spec.name}_trial{t + 1}")
             if isinstance(skill, TiltStepSkill):
                 line["updates"] = len(skill.policy.updates) - before
             trials.append({"trial": t + 1, **line})
@@ -230,15 +249,16 @@ def fit_models(demos: dict[str, dict[str, Any]]) -> dict[str, Any]:
     edges = np.array([s[0] for s in two[1:]] + [math.inf])
     steps = [[tuple(s) for s in by_deg[deg]["steps"]] for deg in ACTIONS_DEG]
     onsets = [(by_deg[deg]["v_initial_ml"], by_deg[deg]["onset_rad"]) for deg in ACTIONS_DEG]
-    gp = GPTiltTrajectory().fit(
-        [(by_deg[deg]["scale_trace_ml"], by_deg[deg]["tilt_trace_rad"]) for deg in (2, 3)]
-    )
+    traces = [(by_deg[deg]["scale_trace_ml"], by_deg[deg]["tilt_trace_rad"]) for deg in (2, 3)]
+    gp = GPTiltTrajectory().fit(traces)
+    gp_onset = GPTiltTrajectory().fit(traces, [by_deg[deg]["onset_rad"] for deg in (2, 3)])
     return {
         "edges": edges,
         "qmatrix-7": reward_matrix(steps, edges),
         "qmatrix-2": estimated_reward_matrix([s[2] for s in two], [s[2] for s in three]),
         "onset": onset_tilt_rad(*zip(*onsets, strict=True)),
         "gp": gp,
+        "gp-onset": gp_onset,
     }
 
 
@@ -251,6 +271,7 @@ def models_report(models: dict[str, Any]) -> dict[str, Any]:
         "reward_matrix_2": np.round(models["qmatrix-2"], 2).tolist(),
         "onset_line": {"deg_per_ml": math.degrees(slope), "deg_at_0_ml": math.degrees(intercept)},
         "gp": models["gp"].fit_report(),
+        "gp-onset": models["gp-onset"].fit_report(),
     }
 
 
@@ -258,6 +279,10 @@ def _stats(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
     counted = [t for t in trials if t["ok"]]
     errors = np.array([t["error_ml"] for t in counted], dtype=float)
     out: dict[str, Any] = {"trials": len(counted), "failed": len(trials) - len(counted)}
+    if trials:  # what the glass got, failed trials included with what they poured
+        out["mean_abs_error_with_failed_ml"] = round(
+            float(np.mean([abs(t["error_ml"]) for t in trials])), 2
+        )
     if errors.size:
         spilled = np.array([t["spilled_ml"] for t in counted])
         out.update(
@@ -266,8 +291,11 @@ def _stats(trials: Sequence[dict[str, Any]]) -> dict[str, Any]:
             sd_error_ml=round(float(np.std(errors, ddof=1)), 2) if errors.size > 1 else 0.0,
             spilled_trials=int(np.sum(spilled > 0.0)),
             mean_spilled_ml=round(float(np.mean(spilled)), 2),
-            mean_abs_scale_minus_poured_ml=round(
-                float(np.mean([abs(t["scale_ml"] - t["poured_ml"]) for t in counted])), 2
+            mean_abs_scale_error_ml=round(  # what the robot read against the goal
+                float(np.mean([abs(t["scale_ml"] - t["v_desired_ml"]) for t in counted])), 2
+            ),
+            mean_abs_scale_minus_in_glass_ml=round(
+                float(np.mean([abs(t["scale_ml"] - t["in_glass_ml"]) for t in counted])), 2
             ),
         )
         if "steps" in counted[0]:
@@ -356,8 +384,8 @@ def evaluate_qmatrix(
         done = run_resumable(demos, ledger, errors, run_step_spec, workers, executor, progress)
         demo_lines = {s.name: done[s.name] for s in demos if s.name in done}
         path = out / "learners" / "models.joblib"
-        if not path.exists():
-            models = fit_models(demo_lines)
+        if not path.exists() or set(MODEL_KEYS) - set(joblib.load(path)):
+            models = fit_models(demo_lines)  # deterministic: a refit keeps what was there
             path.parent.mkdir(parents=True, exist_ok=True)
             with atomic_path(path) as tmp:
                 joblib.dump(models, tmp, compress=3)
@@ -366,9 +394,6 @@ def evaluate_qmatrix(
         done = run_resumable(specs, ledger, errors, run_step_spec, workers, executor, progress)
         lines = [done[s.name] for s in specs if s.name in done]
         by_condition = summarise(lines)
-        last = f"trial_{trials}"
-        q7, gp = by_condition["qmatrix-7"], by_condition["gp"]
-        batter = by_condition["qmatrix-7-batter"]
         summary: dict[str, Any] = {
             "made_by": f"cbmc evaluate --learner qmatrix --episodes {series} --tries {trials} "
             f"--seed {seed} --out {out}",
@@ -388,23 +413,28 @@ def evaluate_qmatrix(
             ),
             "by_condition": by_condition,
         }
+
+        def error(condition: str, trial: str) -> float | None:
+            """Mean |poured - goal| [ml], failed trials included with what they poured."""
+            return by_condition[condition].get(trial, {}).get("mean_abs_error_with_failed_ml")
+
+        last = f"trial_{trials}"
         summary["headline"] = {
-            "first_trial_mean_abs_error_ml": q7.get("trial_1", {}).get("mean_abs_error_ml"),
-            "after_updates_mean_abs_error_ml": q7.get(last, {}).get("mean_abs_error_ml"),
-            "gp_mean_abs_error_ml": gp.get("trial_1", {}).get("mean_abs_error_ml"),
-            "other_liquid_first_trial_mean_abs_error_ml": batter.get("trial_1", {}).get(
-                "mean_abs_error_ml"
-            ),
+            "first_trial_mean_abs_error_ml": error("qmatrix-7", "trial_1"),
+            "after_updates_mean_abs_error_ml": error("qmatrix-7", last),
+            "gp_mean_abs_error_ml": error("gp", "trial_1"),
+            "other_liquid_first_trial_mean_abs_error_ml": error("qmatrix-7-batter", "trial_1"),
         }
-        fine = by_condition["qmatrix-7-fine"]
-        summary["headline_fine"] = {
-            "first_trial_mean_abs_error_ml": fine.get("trial_1", {}).get("mean_abs_error_ml"),
-            "after_updates_mean_abs_error_ml": fine.get(last, {}).get("mean_abs_error_ml"),
+        summary["headline_ours"] = {
+            "fine_first_trial_mean_abs_error_ml": error("qmatrix-7-fine", "trial_1"),
+            "fine_after_updates_mean_abs_error_ml": error("qmatrix-7-fine", last),
+            "gp_onset_mean_abs_error_ml": error("gp-onset", "trial_1"),
         }
         summary["headline_note"] = (
             f"qmatrix-7 (seven demonstrations); after updates = its trial {trials} of each "
-            "series; other liquid = qmatrix-7 (water-trained) on batter; headline_fine: "
-            "ours, qmatrix-7 with finer last steps"
+            "series; other liquid = qmatrix-7 (water-trained) on batter; failed trials count "
+            "with what they poured; headline_ours: qmatrix-7 with finer last steps, the GP "
+            "past the onset line"
         )
         with atomic_path(out / "summary.json") as tmp:
             tmp.write_text(json.dumps(summary, indent=1), encoding="utf-8")
