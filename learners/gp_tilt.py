@@ -4,9 +4,10 @@ demonstrations, replayed against the scale.
 ``GPTiltTrajectory`` regresses the container's tilt [rad] on the share of the demonstration's
 final amount that is in the glass (x = scale / final amount, in [0, 1]): paper 001 relates
 "the gripper angle and the amount of liquid" (its Figs. 18-20). Only the samples from the
-pour's onset on (the scale has seen ``onset_ml``) are used: before it, the tilt climbs at
-x = 0 and would pull the regression's start down. The kernel is a constant times an RBF
-plus white noise (scikit-learn's ``GaussianProcessRegressor``, hyperparameters by maximum
+pour's onset on (the scale has seen ``onset_ml``) up to the largest tilt are used: before
+the onset the tilt climbs at x = 0 and would pull the regression's start down; after the
+largest tilt comes the tilt back, at x = 1, which would pull its end down. The kernel is
+a constant times an RBF plus white noise (scikit-learn's ``GaussianProcessRegressor``, hyperparameters by maximum
 likelihood); the posterior mean is cached on a grid of ``GRID`` points, so the 60 Hz path
 is one linear interpolation.
 
@@ -16,9 +17,10 @@ follows it: the tilt target is the mean at x = scale / goal, reached at ``gain_1
 no online update: the trajectory is what the demonstrations did. The tilt alone does not
 know the fill: from a bottle less full than the demonstrations' the regressed start lies
 below the onset, nothing pours and x never grows. With ``onsets`` (ours, beyond paper
-001's GP) the regression is of the tilt past each demonstration's onset, and the skill adds
-the onset for its own fill (``onset_rad``: a function of the volume [ml], e.g.
-``qmatrix.onset_tilt_rad``, the Q-matrix's line).
+001's GP) the regression is of the tilt past each demonstration's onset, and the skill
+shifts it to start at the onset of its own fill (``onset_rad``: a function of the volume
+[ml], e.g. ``qmatrix.onset_tilt_rad``, the Q-matrix's line): the smooth mean lies below the
+demonstrations' steep start, so unshifted it would begin short of pouring.
 """
 
 from __future__ import annotations
@@ -63,7 +65,8 @@ class GPTiltTrajectory:
             final = float(scale[-1]) if scale.size else 0.0
             if final <= self.onset_ml:
                 raise ValueError(f"a demonstration poured {final:.1f} ml: nothing to regress")
-            poured = scale >= self.onset_ml
+            before_back = np.arange(len(tilt)) <= int(np.argmax(tilt))
+            poured = (scale >= self.onset_ml) & before_back
             xs.append(np.clip(scale[poured] / final, 0.0, 1.0))
             ys.append(tilt[poured] - (0.0 if onsets_rad is None else onsets_rad[i]))
         if not xs:
@@ -117,7 +120,11 @@ class GPTiltSkill(ScaleTiltSkill):
     def begin_pour(self) -> None:
         self._back = False
         volume = self.context_["volume_ml"]
-        self._offset_rad = 0.0 if self.onset_rad is None else float(self.onset_rad(volume))
+        self._offset_rad = (
+            0.0
+            if self.onset_rad is None
+            else float(self.onset_rad(volume)) - self.trajectory.tilt_rad(0.0)
+        )
 
     def command(self, tilt_rad: float, volume_ml: float) -> float:
         goal = self.context_["v_desired_ml"]

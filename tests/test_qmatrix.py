@@ -250,3 +250,15 @@ def test_the_gp_past_the_onset_pours_from_a_bottle_less_full_than_the_demonstrat
     assert past.fit_report()["past_the_onset"] and values["drink-1/wait"] > 0.0
     with pytest.raises(ValueError, match="needs the onset"):
         GPTiltSkill(past)
+
+
+def test_the_gp_leaves_out_the_tilt_back():
+    """A demonstration's recording goes on past its largest tilt (the tilt back, with the
+    whole amount on the scale): the regression ends at the largest tilt, not pulled down."""
+    from cbmc.learners.gp_tilt import GPTiltTrajectory
+
+    share = np.linspace(0.0, 1.0, 200)
+    scale = np.concatenate([0.5 + 300.0 * share, np.full(100, 300.5)])
+    tilt = np.radians(np.concatenate([40.0 + 20.0 * share, np.linspace(60.0, 0.0, 100)]))
+    gp = GPTiltTrajectory().fit([(scale, tilt)])
+    assert math.degrees(gp.tilt_rad(1.0)) == pytest.approx(60.0, abs=1.0)
