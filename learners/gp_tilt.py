@@ -7,9 +7,9 @@ final amount that is in the glass (x = scale / final amount, in [0, 1]): paper 0
 pour's onset on (the scale has seen ``onset_ml``) up to the largest tilt are used: before
 the onset the tilt climbs at x = 0 and would pull the regression's start down; after the
 largest tilt comes the tilt back, at x = 1, which would pull its end down. The kernel is
-a constant times an RBF plus white noise (scikit-learn's ``GaussianProcessRegressor``, hyperparameters by maximum
-likelihood); the posterior mean is cached on a grid of ``GRID`` points, so the 60 Hz path
-is one linear interpolation.
+a constant times an RBF plus white noise (scikit-learn's ``GaussianProcessRegressor``,
+hyperparameters by maximum likelihood); the posterior mean is cached on a grid of ``GRID``
+points, so the 60 Hz path is one linear interpolation.
 
 ``GPTiltSkill`` (a ``ScaleTiltSkill``: the command goes through ``TiltStream`` into the QP)
 follows it: the tilt target is the mean at x = scale / goal, reached at ``gain_1_s`` within
