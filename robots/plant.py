@@ -324,9 +324,9 @@ class PouringPlant:
 
     def in_target_ml(self) -> float:
         """Ground truth, for evaluation only: the liquid inside the target region now, at
-        rest (poured) or still moving [ml]. A batter's frictional spheres can jitter in the
-        glass long after the pour (on the scale, not yet at rest), so after a pour this is
-        what the glass holds; ``counts().poured`` counts only the resting."""
+        rest (poured) or still moving [ml]. A batter's frictional spheres can still move in the
+        glass when an episode ends (on the scale, not yet at rest for the classifier), so
+        after a pour this is what the glass holds; ``counts().poured`` counts the resting."""
         poured = np.flatnonzero(self.classifier.state == ParticleState.POURED)
         in_scene = int(np.count_nonzero(self._in_scene[poured]))  # not a glass served before
         return self.ml(in_scene + len(self._moving_in_target()))

@@ -30,10 +30,10 @@ The campaign under ``out``:
    does not know the fill, and from a less full bottle it never reaches the onset).
 
 A trial's error is what the particles put in the glass minus the goal [ml]: those inside it
-at the end, at rest or still moving (``PouringPlant.in_target_ml``: a batter jitters there
-long after the pour); the scale's reading is kept beside it, the learners only see the
-scale. Resumable: a ledger line per
-demonstration and per series.
+at the end, at rest or still moving (``PouringPlant.in_target_ml``: a batter's spheres can
+still move in the glass when the episode ends, on the scale but not yet counted at rest);
+the scale's reading is kept beside it, the learners only see the scale. Resumable: a
+ledger line per demonstration and per series.
 """
 
 from __future__ import annotations
@@ -158,8 +158,8 @@ def pour_once(
 ) -> tuple[dict[str, Any], Any]:
     """One pour: its account (particles, the truth, and the scale, what the robot read) and
     its recording. ``in_glass_ml``: the particles inside the glass at the end, at rest or
-    not (a batter still jitters there; ``poured_ml`` counts the resting only); the error is
-    its."""
+    not (a batter's can still move there; ``poured_ml`` counts the resting only); the error
+    is its."""
     plants: list[Any] = []
 
     def keep_plant(plant: Any) -> list[Any]:
