@@ -18,12 +18,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-CONDITIONS = ("qmatrix-7", "qmatrix-2", "qmatrix-7-batter", "gp")
+CONDITIONS = ("qmatrix-7", "qmatrix-2", "qmatrix-7-batter", "qmatrix-7-fine", "gp", "gp-onset")
 COLOURS = {
     "qmatrix-7": "tab:blue",
     "qmatrix-2": "tab:green",
     "qmatrix-7-batter": "tab:brown",
+    "qmatrix-7-fine": "tab:purple",
     "gp": "tab:orange",
+    "gp-onset": "tab:red",
 }
 
 
@@ -35,7 +37,7 @@ def main(ledger: str, out: str) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
     for n, condition in enumerate(CONDITIONS):
         mine = [x["trials"] for x in series if x["condition"] == condition]
-        colour, shift = COLOURS[condition], 0.06 * (n - 1.5)
+        colour, shift = COLOURS[condition], 0.05 * (n - 2.5)
         for trials in mine:
             ok = [t for t in trials if t["ok"]]
             left.plot(
@@ -49,10 +51,14 @@ def main(ledger: str, out: str) -> None:
             )
         longest = max((len(t) for t in mine), default=0)
         means = [
-            np.mean([abs(t[k]["error_ml"]) for t in mine if len(t) > k and t[k]["ok"]])
+            [abs(t[k]["error_ml"]) for t in mine if len(t) > k and t[k]["ok"]]
             for k in range(longest)
         ]
-        right.plot(range(1, longest + 1), means, "o-", color=colour, label=condition)
+        points = [(k + 1, float(np.mean(m))) for k, m in enumerate(means) if m]
+        if not points:  # every trial failed (paper 001's GP never started to pour)
+            right.plot([], [], "x", color=colour, label=f"{condition}: every trial failed")
+            continue
+        right.plot(*zip(*points, strict=True), "o-", color=colour, label=condition)
     left.axhspan(-2, 2, color="0.85")
     left.axhline(0.0, color="0.5", lw=0.6)
     left.set_xlabel("trial")
