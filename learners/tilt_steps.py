@@ -22,6 +22,12 @@ phase begins; the tilt streamed through ``TiltStream`` into the QP). Stages:
    finer steps come first while more than ``fine_min_ml`` is left: each a share of a
    2-degree step, ``policy.fine_share``, settled and read like the others; they are kept in
    ``fine_steps`` (amount before, share, amount poured) and do not update the Q-matrix.
+   With ``top_up=True`` (ours, also beyond the paper) the pour ends instead by a slow tilt
+   at ``top_up_rate_rad_s`` while the scale is watched, and the tilt back begins once it
+   reads the goal less ``lag_ml``: what arrived after the tilt back began in the last
+   top-up (the stream in the air, the scale's own lag), learned from pour to pour as the
+   Q-matrix is (0 before the first; ``top_ups`` keeps (amount at the start, at the tilt
+   back, lag used)).
 
 ``steps`` keeps every step as (amount before [ml], action index, amount poured [ml]): a
 demonstration's steps are what ``qmatrix.reward_matrix`` learns from. Plain floats.
@@ -62,6 +68,8 @@ class TiltStepSkill(ScaleTiltSkill):
         probe_ml: float = 1.0,
         fine_steps: int = 0,
         fine_min_ml: float = 1.5,
+        top_up: bool = False,
+        top_up_rate_rad_s: float = 0.01,
         **skill: Any,
     ) -> None:
         super().__init__(**skill)
@@ -78,6 +86,12 @@ class TiltStepSkill(ScaleTiltSkill):
         if fine_steps and policy is None:
             raise ValueError("fine steps are sized by a policy's Q-matrix")
         self.fine_steps_max, self.fine_min_ml = fine_steps, fine_min_ml
+        if top_up and (policy is None or fine_steps):
+            raise ValueError("a top-up ends a policy's pour, and not with fine steps as well")
+        self.top_up, self.top_up_rate_rad_s = top_up, top_up_rate_rad_s
+        self.lag_ml = 0.0
+        self.top_ups: list[tuple[float, float, float]] = []
+        self._backed_from: tuple[float, float] | None = None  # (amount at the back, last read)
         self.steps: list[tuple[float, int, float]] = []
         self.fine_steps: list[tuple[float, float, float]] = []
         self.onset_found_rad: float | None = None
@@ -85,8 +99,11 @@ class TiltStepSkill(ScaleTiltSkill):
     def begin_pour(self) -> None:
         if self._phase is None:
             return
+        if self._backed_from is not None:  # the last pour's top-up: what came after it
+            self.lag_ml = max(0.0, self._backed_from[1] - self._backed_from[0])
+            self._backed_from = None
         self._stage, self.steps, self.onset_found_rad = "onset", [], None
-        self.fine_steps, self._share = [], None
+        self.fine_steps, self._share, self.top_ups = [], None, []
         self._target, self._start_ml = 0.0, 0.0
         self._action: int | None = None
         self._recent: deque[float] = deque(maxlen=max(2, round(self.still_s * self.rate_hz)))
@@ -112,6 +129,10 @@ class TiltStepSkill(ScaleTiltSkill):
             if goal - amount_ml > self.fine_min_ml:
                 share = self.policy.fine_share(amount_ml, goal)
             stop, action = share is None, 0
+        if stop and self.top_up and not self.top_ups and len(self.steps) < self.max_steps:
+            self.top_ups.append((amount_ml, math.nan, self.lag_ml))
+            self._stage = "top-up"
+            return
         degrees = ACTIONS_DEG[action] * (1.0 if share is None else share)
         target = self._stream.alpha_rad + math.radians(degrees)
         if stop or len(self.steps) >= self.max_steps or target > self.max_tilt_rad:
@@ -138,6 +159,16 @@ class TiltStepSkill(ScaleTiltSkill):
                 return min(self.step_rate_rad_s, (self._target - alpha) / dt)
             self._stage, self._settled_s = "settle", 0.0
             self._recent.clear()
+        if self._stage == "top-up":
+            goal = self.context_["v_desired_ml"]
+            if volume_ml < goal - self.lag_ml and alpha < self.max_tilt_rad:
+                return self.top_up_rate_rad_s
+            start, _, lag = self.top_ups[-1]
+            self.top_ups[-1] = (start, volume_ml, lag)
+            self._backed_from = (volume_ml, volume_ml)
+            self._stage = "back"
+        if self._stage == "back" and self._backed_from is not None:
+            self._backed_from = (self._backed_from[0], volume_ml)
         if self._stage == "settle":
             self._recent.append(volume_ml)
             self._settled_s += dt

@@ -114,20 +114,26 @@ CONTEXT = {
 }
 
 
-def _pour_synthetic(skill, onset_deg: float = 40.0, ml_per_deg: float = 10.0, goal=120.0):
+def _pour_synthetic(
+    skill, onset_deg: float = 40.0, ml_per_deg: float = 10.0, goal=120.0, delay_s: float = 0.0
+):
     """Run a streamed tilt skill on a synthetic bottle that pours ``ml_per_deg`` per degree
-    past ``onset_deg``, at once; the arm follows the command exactly. Returns the final tilt
-    [rad], the samples (tilt [rad], volume [ml]) and the last streamed values."""
+    past ``onset_deg``, at once (what has poured stays poured); the scale reads it
+    ``delay_s`` late; the arm follows the command exactly. Returns the final tilt [rad], the
+    samples (tilt [rad], volume poured [ml]) and the last streamed values."""
     from cbmc.learners.tilt_stream import DONE_WAIT_S
 
     skill.reset({**CONTEXT, "v_desired_ml": goal})
     rows = ("cup-top-behind-bottom", "cup-top-above-bottom", "wait")
     skill.begin_phase("drink-1", {f"drink-1/{r}": "tilt" for r in rows})
     tilt, tare, samples = 0.0, 0.25, []  # [rad], the scale's reading before the pour [kg]
+    late = round(delay_s * 60.0)
+    poured = 0.0
     for _ in range(60 * 60):
-        poured = ml_per_deg * max(0.0, math.degrees(tilt) - onset_deg)
+        poured = max(poured, ml_per_deg * max(0.0, math.degrees(tilt) - onset_deg))
         samples.append((tilt, poured))
-        values = skill.update({"cup_rotation": _rotation(tilt), "scale_kg": tare + poured * 1e-3})
+        read = samples[max(0, len(samples) - 1 - late)][1]
+        values = skill.update({"cup_rotation": _rotation(tilt), "scale_kg": tare + read * 1e-3})
         h_sin, h_cos = (
             values["drink-1/cup-top-behind-bottom"][0],
             values["drink-1/cup-top-above-bottom"][0],
@@ -262,3 +268,25 @@ def test_the_gp_leaves_out_the_tilt_back():
     tilt = np.radians(np.concatenate([40.0 + 20.0 * share, np.linspace(60.0, 0.0, 100)]))
     gp = GPTiltTrajectory().fit([(scale, tilt)])
     assert math.degrees(gp.tilt_rad(1.0)) == pytest.approx(60.0, abs=1.0)
+
+
+def test_a_top_up_ends_the_pour_on_the_scale_and_learns_its_lag():
+    """Ours: once the next step would pass the goal, the bottle tilts on slowly and goes
+    back when the scale reads the goal less the lag learned from the last top-up. On a
+    bottle whose scale reads 0.3 s late the first pour overshoots by what was still
+    arriving; the second, knowing it, ends nearer the goal."""
+    from cbmc.learners.tilt_steps import TiltStepSkill
+
+    edges = np.array([100.0, 200.0, 600.0])
+    policy = QMatrixPolicy(np.full((3, 7), 30.0), edges)
+    skill = TiltStepSkill(policy, onset_rad=math.radians(40.0), top_up=True, rate_hz=60.0)
+    skill.tolerance_m = 0.0
+    totals = []
+    for _ in range(2):
+        _, samples, _ = _pour_synthetic(skill, goal=125.0, delay_s=0.3)
+        totals.append(samples[-1][1])
+    first, second = (abs(t - 125.0) for t in totals)
+    assert 0.0 < skill.lag_ml and second < first and second <= 1.0
+    assert len(skill.top_ups) == 1 and skill.top_ups[0][2] == skill.lag_ml  # pour 1's lag
+    with pytest.raises(ValueError, match="top-up"):
+        TiltStepSkill(fixed_action=0, top_up=True)

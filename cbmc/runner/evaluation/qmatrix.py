@@ -76,7 +76,23 @@ DEMO_GOAL_ML = 320.0
 FILL_RANGE = (0.84, 0.92)  # 399-437 ml in the mug
 GOAL_RANGE_ML = (250.0, 320.0)
 POUR_TIMEOUT_S = 90.0  # pour-stream.yaml's 40 s leave too little room for 20+ steps
-CONDITIONS = ("qmatrix-7", "qmatrix-2", "qmatrix-7-batter", "gp", "qmatrix-7-fine", "gp-onset")
+CONDITIONS = (
+    "qmatrix-7",
+    "qmatrix-2",
+    "qmatrix-7-batter",
+    "gp",
+    "qmatrix-7-fine",
+    "gp-onset",
+    "qmatrix-7-topup",
+)
+STEP_POLICIES = {
+    "qmatrix-7": ("qmatrix-7", None),
+    "qmatrix-2": ("qmatrix-2", None),
+    "qmatrix-7-batter": ("qmatrix-7", None),
+    "qmatrix-7-fine": ("qmatrix-7", "fine"),
+    "qmatrix-7-topup": ("qmatrix-7", "topup"),
+}
+"""The Q-matrix conditions: the reward matrix each starts from, and how its pour ends."""
 MODEL_KEYS = ("edges", "qmatrix-7", "qmatrix-2", "onset", "gp", "gp-onset")
 FINE_STEPS = 3  # qmatrix-7-fine's finer last steps at most
 DEMO_STREAM, EVAL_STREAM = 0x001D, 0x001E
@@ -189,6 +205,7 @@ def pour_once(
         line["fine_steps"] = [
             [round(a, 2), round(f, 4), round(p, 2)] for a, f, p in skill.fine_steps
         ]
+        line["top_ups"] = [[round(v, 2) for v in top] for top in skill.top_ups]
     return line, pour
 
 
@@ -216,10 +233,12 @@ def run_step_spec(spec: StepPourSpec) -> dict[str, Any]:
         elif spec.condition == "gp-onset":
             skill = GPTiltSkill(models["gp-onset"], onset_rad=models["onset"])
         else:
-            key = spec.condition.removesuffix("-batter").removesuffix("-fine")
-            policy = QMatrixPolicy(models[key], models["edges"])
-            fine = FINE_STEPS if spec.condition.endswith("-fine") else 0
-            skill = TiltStepSkill(policy, onset_rad=models["onset"], fine_steps=fine)
+            matrix, variant = STEP_POLICIES[spec.condition]
+            policy = QMatrixPolicy(models[matrix], models["edges"])
+            fine = FINE_STEPS if variant == "fine" else 0
+            skill = TiltStepSkill(
+                policy, onset_rad=models["onset"], fine_steps=fine, top_up=variant == "topup"
+            )
         for t, context in enumerate(spec.contexts):
             before = len(skill.policy.updates) if isinstance(skill, TiltStepSkill) else 0
             line, _ = pour_once(frame, context, skill, f"{spec.name}_trial{t + 1}")
@@ -429,12 +448,14 @@ def evaluate_qmatrix(
             "fine_first_trial_mean_abs_error_ml": error("qmatrix-7-fine", "trial_1"),
             "fine_after_updates_mean_abs_error_ml": error("qmatrix-7-fine", last),
             "gp_onset_mean_abs_error_ml": error("gp-onset", "trial_1"),
+            "topup_first_trial_mean_abs_error_ml": error("qmatrix-7-topup", "trial_1"),
+            "topup_after_updates_mean_abs_error_ml": error("qmatrix-7-topup", last),
         }
         summary["headline_note"] = (
             f"qmatrix-7 (seven demonstrations); after updates = its trial {trials} of each "
             "series; other liquid = qmatrix-7 (water-trained) on batter; failed trials count "
             "with what they poured; headline_ours: qmatrix-7 with finer last steps, the GP "
-            "past the onset line"
+            "past the onset line, qmatrix-7 ending with a top-up on the scale"
         )
         with atomic_path(out / "summary.json") as tmp:
             tmp.write_text(json.dumps(summary, indent=1), encoding="utf-8")
