@@ -18,12 +18,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-CONDITIONS = ("qmatrix-7", "qmatrix-2", "qmatrix-7-batter", "qmatrix-7-fine", "gp", "gp-onset")
+CONDITIONS = (
+    "qmatrix-7",
+    "qmatrix-2",
+    "qmatrix-7-batter",
+    "qmatrix-7-fine",
+    "qmatrix-7-topup",
+    "gp",
+    "gp-onset",
+)
 COLOURS = {
     "qmatrix-7": "tab:blue",
     "qmatrix-2": "tab:green",
     "qmatrix-7-batter": "tab:brown",
     "qmatrix-7-fine": "tab:purple",
+    "qmatrix-7-topup": "tab:cyan",
     "gp": "tab:orange",
     "gp-onset": "tab:red",
 }
@@ -37,7 +46,7 @@ def main(ledger: str, out: str) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
     for n, condition in enumerate(CONDITIONS):
         mine = [x["trials"] for x in series if x["condition"] == condition]
-        colour, shift = COLOURS[condition], 0.05 * (n - 2.5)
+        colour, shift = COLOURS[condition], 0.04 * (n - 3)
         for trials in mine:
             ok = [t for t in trials if t["ok"]]
             left.plot(
