@@ -28,6 +28,9 @@ The campaign under ``out``:
    (``TiltStepSkill(fine_steps=...)``). ``gp-onset`` (ours): the GP of the tilt past each
    demonstration's onset, poured from the onset line's tilt for the fill (paper 001's GP
    does not know the fill, and from a less full bottle it never reaches the onset).
+   ``qmatrix-7-topup`` (ours): ``qmatrix-7`` ending its pour by a slow tilt watched on the
+   scale, back at the goal less the lag learned from the last trial
+   (``TiltStepSkill(top_up=True)``).
 
 A trial's error is what the particles put in the glass minus the goal [ml]: those inside it
 at the end, at rest or still moving (``PouringPlant.in_target_ml``: a batter's spheres can
@@ -70,7 +73,7 @@ from cbmc.runner.evaluation.campaign import (
 from cbmc.runner.evaluation.report import markdown_table
 from cbmc.runner.pour_trial import POUR_PHASE, PourContext, default_frame, run_pour
 
-CONTAINER = "mug"  # 475 ml, 8.2 cm opening: ~8-17 ml a 2-degree step, no spill at 2 deg
+CONTAINER = "mug"  # 475 ml, 8.2 cm opening: small steps, little spill at 2 degrees
 DEMO_FILL, DEMO_FILL_JITTER = 0.88, 0.03
 DEMO_GOAL_ML = 320.0
 FILL_RANGE = (0.84, 0.92)  # 399-437 ml in the mug
