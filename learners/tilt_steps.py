@@ -91,7 +91,7 @@ class TiltStepSkill(ScaleTiltSkill):
         self.top_up, self.top_up_rate_rad_s = top_up, top_up_rate_rad_s
         self.lag_ml = 0.0
         self.top_ups: list[tuple[float, float, float]] = []
-        self._backed_from: tuple[float, float] | None = None  # (amount at the back, last read)
+        self._last_ml = 0.0  # the scale's last reading of the pour (while tilting back)
         self.steps: list[tuple[float, int, float]] = []
         self.fine_steps: list[tuple[float, float, float]] = []
         self.onset_found_rad: float | None = None
@@ -99,9 +99,8 @@ class TiltStepSkill(ScaleTiltSkill):
     def begin_pour(self) -> None:
         if self._phase is None:
             return
-        if self._backed_from is not None:  # the last pour's top-up: what came after it
-            self.lag_ml = max(0.0, self._backed_from[1] - self._backed_from[0])
-            self._backed_from = None
+        if self.top_ups and math.isfinite(self.top_ups[-1][1]):  # the last pour's top-up
+            self.lag_ml = max(0.0, self._last_ml - self.top_ups[-1][1])  # what came after it
         self._stage, self.steps, self.onset_found_rad = "onset", [], None
         self.fine_steps, self._share, self.top_ups = [], None, []
         self._target, self._start_ml = 0.0, 0.0
@@ -165,10 +164,9 @@ class TiltStepSkill(ScaleTiltSkill):
                 return self.top_up_rate_rad_s
             start, _, lag = self.top_ups[-1]
             self.top_ups[-1] = (start, volume_ml, lag)
-            self._backed_from = (volume_ml, volume_ml)
             self._stage = "back"
-        if self._stage == "back" and self._backed_from is not None:
-            self._backed_from = (self._backed_from[0], volume_ml)
+        if self._stage == "back":
+            self._last_ml = volume_ml
         if self._stage == "settle":
             self._recent.append(volume_ml)
             self._settled_s += dt
