@@ -105,10 +105,16 @@ class PHMM:
 
     # -- fitting ---------------------------------------------------------------------------
     def fit(
-        self, sequences: Sequence[np.ndarray], thetas: Sequence[np.ndarray] | None = None
+        self,
+        sequences: Sequence[np.ndarray],
+        thetas: Sequence[np.ndarray] | None = None,
+        last_starts: Sequence[int] | None = None,
     ) -> PHMM:
         """EM on demonstrations ``sequences`` ((T_k, D) each) with their parameters
-        ``thetas`` ((P,) each; None when P = 0)."""
+        ``thetas`` ((P,) each; None when P = 0). ``last_starts``: per sequence the sample
+        where its last phase begins (a pour's tilt back); EM then starts from that phase as
+        the last state and the samples before it cut into K - 1 equal parts (default: every
+        sequence cut into K equal parts)."""
         if not sequences:
             raise ValueError("fit needs at least one demonstration")
         thetas = [np.zeros(0)] * len(sequences) if thetas is None else list(thetas)
@@ -121,6 +127,15 @@ class PHMM:
             raise ValueError(f"every sequence must be (T >= {self.n_states}, {d})")
         if any(t.size != self.n_params for t in ths):
             raise ValueError(f"every theta must have {self.n_params} entries")
+        k_before = self.n_states - 1  # samples the states before the last one need
+        if last_starts is not None and (
+            len(last_starts) != len(xs)
+            or any(not k_before <= c < len(x) for c, x in zip(last_starts, xs, strict=True))
+        ):
+            raise ValueError(
+                f"last_starts: one per sequence, each at least {self.n_states - 1} samples in "
+                "and before its end"
+            )
         stacked = np.vstack(xs)
         self.x_mean, self.x_std = stacked.mean(axis=0), stacked.std(axis=0) + 1e-12
         th = np.array(ths).reshape(len(ths), self.n_params)
@@ -129,7 +144,7 @@ class PHMM:
         zs = [(x - self.x_mean) / self.x_std for x in xs]
         omegas = [np.append((t - self.theta_mean) / self.theta_std, 1.0) for t in ths]
         k = self.n_states
-        self._initialise(zs)
+        self._initialise(zs, last_starts)
         self.log_likelihoods = []
         for _ in range(self.max_iter):
             posteriors, total = self._e_step(zs, omegas)
@@ -144,12 +159,19 @@ class PHMM:
         assert self._wb.shape == (k, d, self.n_params + 1)
         return self
 
-    def _initialise(self, zs: list[np.ndarray]) -> None:
-        """Each sequence cut into K equal parts in time, one per state (left-right)."""
+    def _initialise(self, zs: list[np.ndarray], last_starts: Sequence[int] | None) -> None:
+        """Each sequence cut into K equal parts in time, one per state (left-right); with
+        ``last_starts``, the part from there on is the last state's and the rest is cut into
+        K - 1."""
         k, d = self.n_states, zs[0].shape[1]
-        parts = [[] for _ in range(k)]
-        for z in zs:
-            for i, chunk in enumerate(np.array_split(z, k)):
+        parts: list[list[np.ndarray]] = [[] for _ in range(k)]
+        for n, z in enumerate(zs):
+            if last_starts is None or k == 1:
+                chunks = np.array_split(z, k)
+            else:
+                cut = int(last_starts[n])
+                chunks = [*np.array_split(z[:cut], k - 1), z[cut:]]
+            for i, chunk in enumerate(chunks):
                 parts[i].append(chunk)
         self._wb = np.zeros((k, d, self.n_params + 1))
         self.covs = np.empty((k, d, d))
@@ -256,11 +278,22 @@ class PHMM:
         return -2.0 * self.score(sequences, thetas) + self.n_free_parameters * math.log(n)
 
     def regressor(
-        self, theta: np.ndarray | None, inputs: Sequence[int], outputs: Sequence[int]
+        self,
+        theta: np.ndarray | None,
+        inputs: Sequence[int],
+        outputs: Sequence[int],
+        clip_inputs: bool = False,
     ) -> StreamedGMR:
-        """GMR from the data dimensions ``inputs`` to ``outputs`` for task parameter theta."""
+        """GMR from the data dimensions ``inputs`` to ``outputs`` for task parameter theta
+        (``clip_inputs``: see ``StreamedGMR``)."""
         return StreamedGMR(
-            self.means(theta), self.covariances(), self.trans, self.start, inputs, outputs
+            self.means(theta),
+            self.covariances(),
+            self.trans,
+            self.start,
+            inputs,
+            outputs,
+            clip_inputs,
         )
 
 
@@ -268,7 +301,13 @@ class StreamedGMR:
     """Online GMR on an HMM (paper 004 eqs. 3-5): each ``step(x_in)`` advances the forward
     variable with the input part of the emissions and returns the conditional mean of the
     outputs, sum_i h_i (mu_O,i + A_i (x_in - mu_I,i)), A_i = Sigma_OI,i Sigma_II,i^-1. Every
-    matrix is computed once here (Cholesky factors, log-constants, A_i, offsets)."""
+    matrix is computed once here (Cholesky factors, log-constants, A_i, offsets).
+
+    ``clip_inputs``: the forward variable reads each input clipped to the range of the
+    states' means. An input past every state's mean (a weight that has fallen further than
+    in any demonstration) then counts as at the outermost state's mean, not in the Gaussians'
+    tails, where the state with the widest spread would win however far the phase has gone
+    (the forward variable would stay in a state the demonstrations had left)."""
 
     def __init__(
         self,
@@ -278,11 +317,14 @@ class StreamedGMR:
         start: np.ndarray,
         inputs: Sequence[int],
         outputs: Sequence[int],
+        clip_inputs: bool = False,
     ) -> None:
         i_idx, o_idx = np.asarray(inputs, dtype=int), np.asarray(outputs, dtype=int)
         k = means.shape[0]
         self.k, self.d_in = k, len(i_idx)
         self.mu_in = means[:, i_idx].copy()
+        self.clip_inputs = clip_inputs
+        self._in_low, self._in_high = self.mu_in.min(axis=0), self.mu_in.max(axis=0)
         inverse_chol, log_const, gain, offset = [], [], [], []
         for i in range(k):
             s_ii = covs[i][np.ix_(i_idx, i_idx)]
@@ -312,6 +354,8 @@ class StreamedGMR:
 
     def weights(self, x_in: np.ndarray) -> np.ndarray:
         """Advance the forward variable by one step with input ``x_in``; its weights h (K,)."""
+        if self.clip_inputs:
+            x_in = np.minimum(np.maximum(x_in, self._in_low), self._in_high)
         z = (self._whiten @ x_in - self._whiten_shift).reshape(self.k, self.d_in)
         log_b = self._log_const - 0.5 * (z * z).sum(axis=1)
         prior = self._start if self.h is None else self._trans_t @ self.h

@@ -26,6 +26,18 @@ Choices measured in closed loop on paper 002's cup (issue 15's note has the runs
   axis as well, the robot's own tilt profile decided when the states changed (drinks of
   40-200 ml, phases that timed out). Theta carries the fill.
 
+Two options beside the paper (measured in ``cbmc evaluate --learner phmm``'s condition
+``phmm-force-aligned``, with the force's magnitude as the only feature; docs/results.md,
+"Paper 004"):
+- ``align_back``: EM starts with each pour's tilt back (its first rate below ``BACK_RAD_S``)
+  as the last state and the samples before it cut into K - 1 parts. Cut into K equal parts,
+  EM ends with a state that mixes the end of the pour with the first of the tilt back; its
+  mean command is a slow tilt back, which in closed loop stops the stream before the cup is
+  jerked back.
+- ``clip_inputs``: the forward variable reads the features clipped to the range of its
+  states' means (``cbmc.learners.phmm.StreamedGMR``): a weight that falls past the
+  demonstrated one reaches the tilt back instead of a wider state's tail holding the cup.
+
 Online, in each phase that streams parameters on its ``channel`` (the drinks of
 ``motionframes/pour-drinks.yaml``): the first ``theta_window_s`` hold the cup upright and
 read theta, then every update advances the HMM's forward variable with the filtered
@@ -56,6 +68,7 @@ from cbmc.learners.tilt_stream import TiltStream
 FT_CHANNELS = ("fx_n", "fy_n", "fz_n", "tx_nm", "ty_nm", "tz_nm")
 COMMAND = "angular_velocity_rad_s"
 ONSET_RAD_S = 0.05  # a pour's encoding starts where its tilt rate first exceeds this
+BACK_RAD_S = -1.0  # a tilt rate below this: the demonstrator's tilt back has begun
 
 
 FEATURES = ("force_n", "tilt_rad", "torque_nm")
@@ -108,6 +121,9 @@ def low_pass(samples: np.ndarray, rate_hz: float, smoothing_s: float) -> np.ndar
 class TiltRateGMR:
     """PHMM (or classic HMM) + GMR tilt-rate skill from the wrist F/T (see the module)."""
 
+    align_back = False  # class defaults: a learner saved before these options loads as it ran
+    clip_inputs = False
+
     def __init__(
         self,
         n_states: int | tuple[int, ...] = (2, 3, 4, 5),
@@ -125,6 +141,8 @@ class TiltRateGMR:
         ridge: float = 1e-2,
         covariance: str = "diag",
         features: tuple[str, ...] = ("force_n", "tilt_rad"),
+        align_back: bool = False,
+        clip_inputs: bool = False,
     ) -> None:
         self.n_states, self.parametric, self.channel = n_states, parametric, channel
         self.rate_hz, self.smoothing_s, self.theta_window_s = rate_hz, smoothing_s, theta_window_s
@@ -137,6 +155,7 @@ class TiltRateGMR:
         self.reg, self.ridge, self.covariance = reg, ridge, covariance
         self.features = tuple(features)
         ft_features(np.zeros(6), self.features)  # unknown names: ValueError now
+        self.align_back, self.clip_inputs = align_back, clip_inputs
         self._phase: str | None = None
 
     # -- fitting ---------------------------------------------------------------------------
@@ -166,9 +185,10 @@ class TiltRateGMR:
         choices = self.n_states if isinstance(self.n_states, tuple) else (self.n_states,)
         self.bic_: dict[int, float] = {}
         best: PHMM | None = None
+        last = [self._back_start(d) for d in data] if self.align_back else None
         for k in choices:
             model = PHMM(k, p, self.reg, self.ridge, covariance=self.covariance)
-            model = model.fit(data, thetas)
+            model = model.fit(data, thetas, last if k > 1 else None)
             self.bic_[k] = model.bic(data, thetas)
             if best is None or self.bic_[k] < self.bic_[best.n_states]:
                 best = model
@@ -178,6 +198,14 @@ class TiltRateGMR:
         self.back_state_ = int(np.argmin(best.means(self._theta_mid(thetas))[:, -1]))
         self.demonstrations_ = [p.name for p in sequences]
         return self
+
+    @staticmethod
+    def _back_start(data: np.ndarray) -> int:
+        """Where an encoded pour's tilt back begins (its first rate below ``BACK_RAD_S``)."""
+        back = np.flatnonzero(data[:, -1] < BACK_RAD_S)
+        if not back.size:
+            raise ValueError("align_back: a pour without a tilt back (no rate below -1 rad/s)")
+        return int(back[0])
 
     def _theta_mid(self, thetas: list[np.ndarray]) -> np.ndarray | None:
         return np.mean(thetas, axis=0) if self.parametric else None
@@ -252,4 +280,4 @@ class TiltRateGMR:
         self.theta_ = theta
         # the forward variable starts with the tilt, as the encoding of the pours does
         n = len(self.features)
-        self._gmr = self.model_.regressor(theta, range(n), [n])
+        self._gmr = self.model_.regressor(theta, range(n), [n], self.clip_inputs)

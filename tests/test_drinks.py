@@ -237,3 +237,30 @@ def test_each_condition_learns_from_its_own_number_of_demonstrations(drinks):
         assert sorted(learner.demonstrations_) == sorted(
             p.name for p in drinks.pours if p.attrs["episode"] in chosen
         )
+
+
+def test_aligned_at_the_tilt_back_the_state_before_it_holds(demos):
+    """On the shipped demonstration: cut into equal parts, EM ends with a state that mixes
+    the end of the pour with the first of the tilt back, whose mean command tilts the cup
+    back slowly (what made the committed PHMM stop its stream early, docs/results.md);
+    started with the tilt back as the last state, the state before it holds the cup."""
+    theta = np.array([5.56])  # the demonstration's first drink
+    plain = TiltRateGMR(n_states=5, features=("force_n",)).fit(demos)
+    aligned = TiltRateGMR(n_states=5, features=("force_n",), align_back=True).fit(demos)
+    for learner in (plain, aligned):
+        assert learner.back_state_ == 4
+    before_back = [m.model_.means(theta)[3, -1] for m in (plain, aligned)]
+    assert before_back[0] < -0.1 and abs(before_back[1]) < 0.02
+    assert aligned.model_.means(theta)[4, -1] < -1.0  # the tilt back itself
+    with pytest.raises(ValueError, match="without a tilt back"):
+        TiltRateGMR._back_start(np.zeros((10, 2)))
+
+
+def test_the_condition_of_ours_fits_with_its_own_settings():
+    from cbmc.runner.evaluation.drinks import COMPARED, OPTIONS, fit_learner
+
+    assert "phmm-force-aligned" in COMPARED["phmm"]
+    learner = fit_learner("phmm-force-aligned")
+    assert learner.features == ("force_n",) and learner.align_back and learner.clip_inputs
+    for key, value in OPTIONS["phmm-force-aligned"].items():
+        assert getattr(learner, key) == value

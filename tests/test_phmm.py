@@ -87,3 +87,42 @@ def test_streamed_regression_tracks_the_phase_of_a_demonstration():
     assert np.mean(np.abs(np.array(predicted) - test[0][:, 1])) < 0.15
     with pytest.raises(ValueError, match="theta has 2 entries, the model 1"):
         model.regressor(np.zeros(2), [0], [1])
+
+
+def test_em_started_at_a_given_last_phase_keeps_it_as_the_last_state():
+    """Started where each sequence's last part (short and far off) begins, EM ends with
+    that part as the last state; bad start points are refused."""
+    rng = np.random.default_rng(3)
+    sequences, starts = [], []
+    for _ in range(3):
+        hold = [0.0, 1.0] + 0.05 * rng.normal(size=(120, 2))
+        late = [0.3, 1.0] + 0.05 * rng.normal(size=(60, 2))
+        back = [0.3, -2.0] + 0.05 * rng.normal(size=(12, 2))  # the quick tilt back
+        sequences.append(np.vstack([hold, late, back]))
+        starts.append(180)
+    model = PHMM(3, covariance="diag").fit(sequences, last_starts=starts)
+    np.testing.assert_allclose(model.means()[-1], [0.3, -2.0], atol=0.05)
+    np.testing.assert_allclose(model.means()[1], [0.3, 1.0], atol=0.05)
+    with pytest.raises(ValueError, match="last_starts: one per sequence"):
+        PHMM(3).fit(sequences, last_starts=starts[:2])
+    with pytest.raises(ValueError, match="last_starts"):
+        PHMM(3).fit(sequences, last_starts=[1, 180, 180])  # too early for two states before
+
+
+def test_clipped_inputs_keep_the_phase_when_the_input_runs_past_every_state():
+    """Two states along a falling input: a wide first one and a narrow last one. An input
+    that falls past the last state's mean is, in the Gaussians' tails, better explained by
+    the wide first state: the forward variable would go back there. Clipped to the states'
+    range it stays in the last state."""
+    means = np.array([[5.0, 0.0], [4.0, -1.0]])
+    covs = np.array([np.diag([0.3**2, 0.1]), np.diag([0.05**2, 0.1])])
+    trans = np.array([[0.9, 0.1], [0.0, 1.0]])
+    start = np.array([1.0, 0.0])
+    path = np.concatenate([np.linspace(5.0, 4.0, 30), np.linspace(4.0, 3.0, 30)])
+    for clip, last_state in ((False, 0), (True, 1)):
+        gmr = StreamedGMR(means, covs, trans, start, [0], [1], clip_inputs=clip)
+        for x in path:
+            gmr.step(np.array([x]))
+        assert int(np.argmax(gmr.h)) == last_state
+        if clip:  # past the range, the regression is the last state's command
+            np.testing.assert_allclose(gmr.step(np.array([2.0])), [-1.0], atol=1e-6)

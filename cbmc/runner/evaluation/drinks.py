@@ -34,14 +34,32 @@ from cbmc.runner.evaluation.campaign import (
 )
 from cbmc.runner.evaluation.report import markdown_table
 
-COMPARED = {"phmm": ("phmm", "phmm-3demos", "hmm-gmr"), "hmm-gmr": ("hmm-gmr",)}
+COMPARED = {
+    "phmm": ("phmm", "phmm-3demos", "hmm-gmr", "phmm-force-aligned"),
+    "hmm-gmr": ("hmm-gmr",),
+}
 """The conditions a campaign runs for ``--learner``: the PHMM from one demonstration, from
-three, and the classic HMM on the same contexts."""
-LEARNER_OF = {"phmm": "phmm", "phmm-3demos": "phmm", "hmm-gmr": "hmm-gmr"}
+three, and the classic HMM on the same contexts; ours beside them: ``phmm-force-aligned``."""
+LEARNER_OF = {
+    "phmm": "phmm",
+    "phmm-3demos": "phmm",
+    "hmm-gmr": "hmm-gmr",
+    "phmm-force-aligned": "phmm",
+}
 """Each condition's learner (``cbmc.learners.registry.STREAMED_LEARNERS``)."""
-DEMOS = {"phmm": 1, "phmm-3demos": 3, "hmm-gmr": 3}
+DEMOS = {"phmm": 1, "phmm-3demos": 3, "hmm-gmr": 3, "phmm-force-aligned": 1}
 """How many demonstrations (four-drink sequences) each condition is taught from: paper 004
 compares the PHMM from one with the classic HMM from three."""
+OPTIONS: dict[str, dict[str, Any]] = {
+    "phmm-force-aligned": {"features": ("force_n",), "align_back": True, "clip_inputs": True},
+}
+"""A condition's settings of its learner beside the defaults. ``phmm-force-aligned`` (ours,
+beyond the paper; docs/results.md, "Paper 004", says why): the force's magnitude alone as
+the perception (the cup's own tilt as a feature keeps the forward variable in the hold, as
+the robot's tilt follows the hold's command), EM started with the tilt back as a state of its
+own (the state before it then holds instead of tilting back slowly), and the forward
+variable's inputs clipped to the states' range (a weight fallen past the demonstrated one
+reaches the tilt back)."""
 CONTAINER = "paper002-cup"
 UNSEEN = ("similar-cup", 0.8)  # a container no demonstration used, and its fill
 FILL_RANGE = (0.6, 0.95)  # of paper 002's cup (817 ml): 490-776 ml, four 100 ml drinks
@@ -111,7 +129,8 @@ def fit_learner(name: str, sequences: str | Path | None = None) -> Any:
     data = read_sequence_set(sequences)
     chosen = chosen_demonstrations(data, DEMOS[name])
     pours = [p for p in data.pours if p.attrs.get("episode") in chosen]
-    return learner_class(LEARNER_OF[name])(rate_hz=data.rate_hz).fit(pours)
+    learner = learner_class(LEARNER_OF[name])(rate_hz=data.rate_hz, **OPTIONS.get(name, {}))
+    return learner.fit(pours)
 
 
 def draw_drinks_context(seed: int, index: int) -> tuple[float, tuple[float, float]]:
@@ -262,6 +281,16 @@ def summarise(lines: Sequence[dict[str, Any]], learners: Sequence[str]) -> dict[
         "drinks": first.get("drinks", 0),
         "spilled_drinks": first.get("spilled_drinks"),
     }
+    for name in learners[1:]:
+        if name in OPTIONS:  # ours, beside the paper's
+            stats = out["by_learner"][name]["all"]
+            out.setdefault("headline_ours", {})[name] = {
+                "mean_abs_error_ml": stats.get("mean_abs_error_ml"),
+                "sd_error_ml": stats.get("sd_error_ml"),
+                "drinks": stats.get("drinks", 0),
+                "failed_drinks": stats.get("failed_drinks"),
+                "spilled_drinks": stats.get("spilled_drinks"),
+            }
     return out
 
 

@@ -26,14 +26,13 @@ import numpy as np
 from cbmc.data import drinks_set
 from cbmc.learners.base import load_learner
 from cbmc.learners.sequence_set import read_sequence_set
-from cbmc.learners.tilt_gmr import COMMAND
+from cbmc.learners.tilt_gmr import BACK_RAD_S, COMMAND
 from cbmc.motion_frame import load_motion_frame
 from cbmc.robots.liquid import ParticleState
 from cbmc.robots.scene import SceneConfig
 from cbmc.runner.drinks import run_drinks
 from cbmc.runner.evaluation.drinks import CONTAINER, default_frame, draw_drinks_context
 
-BACK_RAD_S = -1.0  # a tilt rate below this: the tilt back has begun
 LOG_STEPS = 10  # the probe logs every 10th control cycle
 LOG_EVERY_S = 0.01  # ... of 1 ms
 
