@@ -5,7 +5,8 @@ For each drink of the demonstration: theta, the volume poured (particles) when t
 variable first puts >= 0.5 on the tilt-back state, and when the demonstrator began to tilt
 back (tilt rate below -1 rad/s). For each drink of the closed-loop sequence (campaign
 sequence ``--index``, seed 1, the committed model): theta, how long each state held the
-largest weight [s] and the tilt rate it commanded there, the largest tilt, the volume poured
+largest weight [s] and the tilt rate it commanded there, the largest tilt, the commanded
+tilt rate when the first liquid landed, the volume poured
 when the tilt back began, what landed and what spilled, and where the spilled particles
 crossed the glass's rim height (sideways, along y, and along x from the glass's axis [m]).
 Ground truth (the particles) is read for this diagnosis only, never by the learner.
@@ -159,6 +160,7 @@ def closed_loop(learner: Any, index: int) -> dict[str, Any]:
         rows = [r for r in probe.rows if r["drink"] == drink.index]
         landed0 = rows[0]["landed_ml"]
         back = next((r for r in rows if r["omega"] < BACK_RAD_S), rows[-1])
+        onset = next((r for r in rows if r["landed_ml"] > landed0), rows[-1])
         states = {}
         for state in sorted({r["state"] for r in rows}):
             mine = [r for r in rows if r["state"] == state]
@@ -171,6 +173,7 @@ def closed_loop(learner: Any, index: int) -> dict[str, Any]:
                 "drink": drink.index,
                 "theta_n": round(theta, 3),
                 "largest_tilt_deg": round(max(r["tilt_deg"] for r in rows), 1),
+                "omega_when_liquid_first_landed_rad_s": round(onset["omega"], 3),
                 "states": states,
                 "landed_when_tilt_back_began_ml": round(back["landed_ml"] - landed0, 1),
                 "poured_ml": round(drink.poured_ml, 1),
