@@ -201,6 +201,16 @@ def test_summary_counts_drinks_of_clean_sequences_only():
     hmm = summary["by_learner"]["hmm-gmr"]["all"]
     assert hmm["failed_drinks"] == 1
     assert hmm["mean_abs_error_with_failed_ml"] == round(40.0 / 8, 2)  # the failed one: 0
+    assert "headline_ours" not in summary
+    ours = line("phmm-force-aligned", 0, [100.0] * 4, ended=("converged",) * 3 + ("timeout",))
+    summary = summarise([*lines, ours], ("phmm", "hmm-gmr", "phmm-force-aligned"))
+    assert summary["headline_ours"]["phmm-force-aligned"] == {
+        "mean_abs_error_ml": 0.0,
+        "sd_error_ml": 0.0,
+        "drinks": 3,
+        "failed_drinks": 1,
+        "spilled_drinks": 0,
+    }
 
 
 def test_evaluate_drinks_refuses_bad_counts_in_one_line(tmp_path):
@@ -229,7 +239,11 @@ def test_each_condition_learns_from_its_own_number_of_demonstrations(drinks):
     from cbmc.learners.hmm_gmr import HMMTiltRateGMR
     from cbmc.runner.evaluation.drinks import DEMOS, chosen_demonstrations, fit_learner
 
-    for condition, kind in (("phmm-3demos", TiltRateGMR), ("hmm-gmr", HMMTiltRateGMR)):
+    for condition, kind in (
+        ("phmm-3demos", TiltRateGMR),
+        ("hmm-gmr", HMMTiltRateGMR),
+        ("phmm-force-aligned-3demos", TiltRateGMR),
+    ):
         learner = fit_learner(condition)
         assert type(learner) is kind and learner.parametric == (kind is TiltRateGMR)
         chosen = chosen_demonstrations(drinks, DEMOS[condition])
@@ -256,10 +270,11 @@ def test_aligned_at_the_tilt_back_the_state_before_it_holds(demos):
         TiltRateGMR._back_start(np.zeros((10, 2)))
 
 
-def test_the_condition_of_ours_fits_with_its_own_settings():
+def test_the_conditions_of_ours_fit_with_their_own_settings():
     from cbmc.runner.evaluation.drinks import COMPARED, OPTIONS, fit_learner
 
-    assert "phmm-force-aligned" in COMPARED["phmm"]
+    for condition in ("phmm-force-aligned", "phmm-force-aligned-3demos"):
+        assert condition in COMPARED["phmm"]
     learner = fit_learner("phmm-force-aligned")
     assert learner.features == ("force_n",) and learner.align_back and learner.clip_inputs
     for key, value in OPTIONS["phmm-force-aligned"].items():

@@ -35,23 +35,33 @@ from cbmc.runner.evaluation.campaign import (
 from cbmc.runner.evaluation.report import markdown_table
 
 COMPARED = {
-    "phmm": ("phmm", "phmm-3demos", "hmm-gmr", "phmm-force-aligned"),
+    "phmm": ("phmm", "phmm-3demos", "hmm-gmr", "phmm-force-aligned", "phmm-force-aligned-3demos"),
     "hmm-gmr": ("hmm-gmr",),
 }
 """The conditions a campaign runs for ``--learner``: the PHMM from one demonstration, from
-three, and the classic HMM on the same contexts; ours beside them: ``phmm-force-aligned``."""
+three, and the classic HMM on the same contexts; ours beside them: ``phmm-force-aligned``
+from one and from three."""
 LEARNER_OF = {
     "phmm": "phmm",
     "phmm-3demos": "phmm",
     "hmm-gmr": "hmm-gmr",
     "phmm-force-aligned": "phmm",
+    "phmm-force-aligned-3demos": "phmm",
 }
 """Each condition's learner (``cbmc.learners.registry.STREAMED_LEARNERS``)."""
-DEMOS = {"phmm": 1, "phmm-3demos": 3, "hmm-gmr": 3, "phmm-force-aligned": 1}
+DEMOS = {
+    "phmm": 1,
+    "phmm-3demos": 3,
+    "hmm-gmr": 3,
+    "phmm-force-aligned": 1,
+    "phmm-force-aligned-3demos": 3,
+}
 """How many demonstrations (four-drink sequences) each condition is taught from: paper 004
 compares the PHMM from one with the classic HMM from three."""
+_FORCE_ALIGNED = {"features": ("force_n",), "align_back": True, "clip_inputs": True}
 OPTIONS: dict[str, dict[str, Any]] = {
-    "phmm-force-aligned": {"features": ("force_n",), "align_back": True, "clip_inputs": True},
+    "phmm-force-aligned": _FORCE_ALIGNED,
+    "phmm-force-aligned-3demos": _FORCE_ALIGNED,
 }
 """A condition's settings of its learner beside the defaults. ``phmm-force-aligned`` (ours,
 beyond the paper; docs/results.md, "Paper 004", says why): the force's magnitude alone as
@@ -59,7 +69,8 @@ the perception (the cup's own tilt as a feature keeps the forward variable in th
 the robot's tilt follows the hold's command), EM started with the tilt back as a state of its
 own (the state before it then holds instead of tilting back slowly), and the forward
 variable's inputs clipped to the states' range (a weight fallen past the demonstrated one
-reaches the tilt back)."""
+reaches the tilt back). From three demonstrations (``-3demos``: fills of 55, 65 and 90 %)
+its thetas span most of the evaluation's fills (60-95 %) instead of extrapolating one's."""
 CONTAINER = "paper002-cup"
 UNSEEN = ("similar-cup", 0.8)  # a container no demonstration used, and its fill
 FILL_RANGE = (0.6, 0.95)  # of paper 002's cup (817 ml): 490-776 ml, four 100 ml drinks
