@@ -2,12 +2,12 @@
 forward variable advanced with the F/T, then the regression of the command), what the
 streamed PHMM learner does every update. A model of 5 states over [F/T (6); command (1)]
 fitted on synthetic left-right demonstrations; the step replays one held-out demonstration.
-Then the whole update of the shipped drinks learner (``cbmc.learners.tilt_gmr``: filter,
-features, forward variable, regression, the bounds it streams), fitted as ``cbmc evaluate
---learner phmm`` fits it and fed the F/T of its own demonstration. Prints one JSON object
-(median and p99 [us]).
+Then the whole update of a drinks learner (``cbmc.learners.tilt_gmr``: filter, features,
+forward variable, regression, the bounds it streams) of the campaign's ``--condition``
+(default ``phmm``, the paper's), fitted as ``cbmc evaluate --learner phmm`` fits it and fed
+the F/T of its own demonstrations. Prints one JSON object (median and p99 [us]).
 
-    python benchmarks/gmr.py [--steps 20000] [--states 5]
+    python benchmarks/gmr.py [--steps 20000] [--states 5] [--condition phmm]
 """
 
 from __future__ import annotations
@@ -37,12 +37,13 @@ def _demonstrations(n: int, states: int, rng: np.random.Generator) -> tuple[list
     return sequences, thetas
 
 
-def _learner_update_us(steps: int) -> np.ndarray:
-    """[us] per ``TiltRateGMR.update`` of the shipped PHMM over its demonstration's F/T."""
+def _learner_update_us(steps: int, condition: str) -> np.ndarray:
+    """[us] per ``TiltRateGMR.update`` of the campaign condition's learner over its
+    demonstrations' F/T."""
     from cbmc.learners.tilt_gmr import FT_CHANNELS
     from cbmc.runner.evaluation.drinks import fit_learner
 
-    learner = fit_learner("phmm")
+    learner = fit_learner(condition)
     pours = [p for p in _drinks() if p.name in set(learner.demonstrations_)]
     ft = np.vstack([np.column_stack([p.channel(c) for c in FT_CHANNELS]) for p in pours])
     learner.reset({"cup_height_m": 0.108, "lip_radius_m": 0.05})
@@ -68,6 +69,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
     parser.add_argument("--states", type=int, default=5)
+    parser.add_argument(
+        "--condition", default="phmm", help="the drinks campaign's condition whose learner runs"
+    )
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     sequences, thetas = _demonstrations(6, args.states, rng)
@@ -82,7 +86,7 @@ def main() -> None:
         start = time.perf_counter_ns()
         regressor.step(x)
         times[k] = (time.perf_counter_ns() - start) / 1000.0
-    learner_times = _learner_update_us(args.steps)
+    learner_times = _learner_update_us(args.steps, args.condition)
     print(
         json.dumps(
             {
@@ -93,6 +97,7 @@ def main() -> None:
                 "steps": args.steps,
                 "median_us": round(float(np.median(times)), 2),
                 "p99_us": round(float(np.percentile(times, 99)), 2),
+                "learner_condition": args.condition,
                 "learner_update_median_us": round(float(np.median(learner_times)), 2),
                 "learner_update_p99_us": round(float(np.percentile(learner_times, 99)), 2),
                 "machine": platform.processor() or platform.machine(),

@@ -188,7 +188,7 @@ class TiltRateGMR:
         last = [self._back_start(d) for d in data] if self.align_back else None
         for k in choices:
             model = PHMM(k, p, self.reg, self.ridge, covariance=self.covariance)
-            model = model.fit(data, thetas, last if k > 1 else None)
+            model = model.fit(data, thetas, last)
             self.bic_[k] = model.bic(data, thetas)
             if best is None or self.bic_[k] < self.bic_[best.n_states]:
                 best = model
