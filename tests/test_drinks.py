@@ -273,8 +273,14 @@ def test_aligned_at_the_tilt_back_the_state_before_it_holds(demos):
 def test_the_conditions_of_ours_fit_with_their_own_settings():
     from cbmc.runner.evaluation.drinks import COMPARED, OPTIONS, fit_learner
 
-    for condition in ("phmm-force-aligned", "phmm-force-aligned-3demos"):
+    for condition in (
+        "phmm-force-aligned",
+        "phmm-force-aligned-3demos",
+        "phmm-force-aligned-3demos-7states",
+    ):
         assert condition in COMPARED["phmm"]
+    wider = TiltRateGMR(**OPTIONS["phmm-force-aligned-3demos-7states"])
+    assert wider.n_states == (2, 3, 4, 5, 6, 7) and wider.clip_inputs
     learner = fit_learner("phmm-force-aligned")
     assert learner.features == ("force_n",) and learner.align_back and learner.clip_inputs
     for key, value in OPTIONS["phmm-force-aligned"].items():

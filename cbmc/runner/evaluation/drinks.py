@@ -35,7 +35,14 @@ from cbmc.runner.evaluation.campaign import (
 from cbmc.runner.evaluation.report import markdown_table
 
 COMPARED = {
-    "phmm": ("phmm", "phmm-3demos", "hmm-gmr", "phmm-force-aligned", "phmm-force-aligned-3demos"),
+    "phmm": (
+        "phmm",
+        "phmm-3demos",
+        "hmm-gmr",
+        "phmm-force-aligned",
+        "phmm-force-aligned-3demos",
+        "phmm-force-aligned-3demos-7states",
+    ),
     "hmm-gmr": ("hmm-gmr",),
 }
 """The conditions a campaign runs for ``--learner``: the PHMM from one demonstration, from
@@ -47,6 +54,7 @@ LEARNER_OF = {
     "hmm-gmr": "hmm-gmr",
     "phmm-force-aligned": "phmm",
     "phmm-force-aligned-3demos": "phmm",
+    "phmm-force-aligned-3demos-7states": "phmm",
 }
 """Each condition's learner (``cbmc.learners.registry.STREAMED_LEARNERS``)."""
 DEMOS = {
@@ -55,6 +63,7 @@ DEMOS = {
     "hmm-gmr": 3,
     "phmm-force-aligned": 1,
     "phmm-force-aligned-3demos": 3,
+    "phmm-force-aligned-3demos-7states": 3,
 }
 """How many demonstrations (four-drink sequences) each condition is taught from: paper 004
 compares the PHMM from one with the classic HMM from three."""
@@ -62,6 +71,7 @@ _FORCE_ALIGNED = {"features": ("force_n",), "align_back": True, "clip_inputs": T
 OPTIONS: dict[str, dict[str, Any]] = {
     "phmm-force-aligned": _FORCE_ALIGNED,
     "phmm-force-aligned-3demos": _FORCE_ALIGNED,
+    "phmm-force-aligned-3demos-7states": {**_FORCE_ALIGNED, "n_states": (2, 3, 4, 5, 6, 7)},
 }
 """A condition's settings of its learner beside the defaults. ``phmm-force-aligned`` (ours,
 beyond the paper; docs/results.md, "Paper 004", says why): the force's magnitude alone as
@@ -70,7 +80,10 @@ the robot's tilt follows the hold's command), EM started with the tilt back as a
 own (the state before it then holds instead of tilting back slowly), and the forward
 variable's inputs clipped to the states' range (a weight fallen past the demonstrated one
 reaches the tilt back). From three demonstrations (``-3demos``: fills of 55, 65 and 90 %)
-its thetas span most of the evaluation's fills (60-95 %) instead of extrapolating one's."""
+its thetas span most of the evaluation's fills (60-95 %) instead of extrapolating one's;
+``-7states``: BIC chooses among 2-7 states instead of 2-5 (it kept falling at 5; chosen after
+a screen on the campaign's sequences 0-7, so docs/results.md gives its result on the others
+apart)."""
 CONTAINER = "paper002-cup"
 UNSEEN = ("similar-cup", 0.8)  # a container no demonstration used, and its fill
 FILL_RANGE = (0.6, 0.95)  # of paper 002's cup (817 ml): 490-776 ml, four 100 ml drinks
