@@ -47,7 +47,7 @@ COMPARED = {
 }
 """The conditions a campaign runs for ``--learner``: the PHMM from one demonstration, from
 three, and the classic HMM on the same contexts; ours beside them: ``phmm-force-aligned``
-from one and from three."""
+from one and from three (``OPTIONS``)."""
 LEARNER_OF = {
     "phmm": "phmm",
     "phmm-3demos": "phmm",
