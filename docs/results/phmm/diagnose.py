@@ -31,7 +31,7 @@ from cbmc.learners.tilt_gmr import BACK_RAD_S, COMMAND
 from cbmc.motion_frame import load_motion_frame
 from cbmc.robots.liquid import ParticleState
 from cbmc.robots.scene import SceneConfig
-from cbmc.runner.drinks import run_drinks
+from cbmc.runner.drinks import DRINK, run_drinks
 from cbmc.runner.evaluation.drinks import CONTAINER, default_frame, draw_drinks_context
 
 LOG_STEPS = 10  # the probe logs every 10th control cycle
@@ -77,8 +77,8 @@ class _Probe:
     def __call__(self, sensors: Any, bounds: Any) -> frozenset[str]:
         phase = bounds.phase if bounds is not None else None
         learner, plant = self.learner, self.plant
-        if phase is not None and phase.startswith("drink-"):
-            drink = int(phase.split("-")[1])
+        if phase is not None and phase.startswith(DRINK):
+            drink = int(phase.removeprefix(DRINK))
             if phase != self._phase:
                 n = len(plant.particle_positions())
                 self.crossing[drink] = {"r": np.full(n, np.inf), "xy": np.zeros((n, 2))}
@@ -95,8 +95,8 @@ class _Probe:
                     }
                 )
                 self._crossings(self.crossing[drink])
-        if self._phase is not None and self._phase.startswith("drink-") and phase != self._phase:
-            self._close(int(self._phase.split("-")[1]))
+        if self._phase is not None and self._phase.startswith(DRINK) and phase != self._phase:
+            self._close(int(self._phase.removeprefix(DRINK)))
         self._phase = phase
         return frozenset()
 
