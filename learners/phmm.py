@@ -354,8 +354,8 @@ class StreamedGMR:
 
     def weights(self, x_in: np.ndarray) -> np.ndarray:
         """Advance the forward variable by one step with input ``x_in``; its weights h (K,)."""
-        if self.clip_inputs:
-            x_in = np.minimum(np.maximum(x_in, self._in_low), self._in_high)  # (np.clip: slower here)
+        if self.clip_inputs:  # minimum/maximum: np.clip is slower on inputs this small
+            x_in = np.minimum(np.maximum(x_in, self._in_low), self._in_high)
         z = (self._whiten @ x_in - self._whiten_shift).reshape(self.k, self.d_in)
         log_b = self._log_const - 0.5 * (z * z).sum(axis=1)
         prior = self._start if self.h is None else self._trans_t @ self.h
