@@ -20,12 +20,19 @@ from cbmc.learners.lstm import PeepholeCell, PeepholeWeights, load_weights
 from cbmc.learners.scale_skill import ScaleTiltSkill
 from cbmc.learners.sequence_set import Pour
 
+FINISH_SHARE = 0.5
+"""The skill brings the cup upright itself once the network's tilt back has passed half of
+its largest tilt (``ScaleTiltSkill``'s ``finish_share``): closed loop, the network's tilt
+back can stop short of upright and drift (a pour of M0's stood tilted 0.4 rad for 30 s,
+its pour over, until the 40 s limit: docs/results/lstm/finish/finish.json)."""
+
 
 class PouringLSTM(ScaleTiltSkill):
     """The peephole LSTM pouring skill (see the module); ``training``: keyword arguments of
     ``cbmc.learners.lstm_training.TrainingSettings`` for ``fit``."""
 
     def __init__(self, relabel: bool = True, training: dict[str, Any] | None = None, **skill: Any):
+        skill.setdefault("finish_share", FINISH_SHARE)
         super().__init__(**skill)
         self.relabel = relabel
         self.training = dict(training or {})

@@ -8,8 +8,13 @@ reading the sensors at ``rate_hz`` (the tilt theta [rad] from the cup's measured
 volume in the glass v [ml] from the scale, tared when the phase begins, with the liquid's
 density), the bounds the command becomes (``cbmc.learners.tilt_stream.TiltStream``) and the
 pour's end: done once the commanded tilt has passed ``pour_tilt_rad`` and come back within
-``done_tilt_rad`` of upright (the phase's wait then ends it). A subclass gives the rule,
-``command(tilt_rad, volume_ml) -> omega`` [rad/s], and ``begin_pour()`` to reset its state.
+``done_tilt_rad`` of upright (the phase's wait then ends it). With ``finish_share`` the
+rule's tilt back counts once the commanded tilt has come back below that share of its
+largest: the skill then brings the cup upright itself at ``RETURN_RAD_S`` (a learned rule
+whose tilt back stops short of upright, beyond where its demonstrations ended, would
+otherwise hold the cup tilted, its pour over, until the phase times out). A subclass gives
+the rule, ``command(tilt_rad, volume_ml) -> omega`` [rad/s], and ``begin_pour()`` to reset
+its state.
 A broken sample (NaN) holds the last values. A skill that pours by time and tilt alone
 (``uses_scale = False``: paper 003's tilt profile onto the turntable, where no scale is)
 gets NaN for the volume and runs in scenes without one. Plain floats.
@@ -25,6 +30,10 @@ import numpy as np
 
 from cbmc.learners.base import Sensors, StreamedValue, sensor
 from cbmc.learners.tilt_stream import TiltStream
+
+RETURN_RAD_S = -1.0
+"""The tilt rate [rad/s] at which a skill with ``finish_share`` brings the cup upright once
+its rule has begun the tilt back (the demonstrators tilt back faster than 1 rad/s)."""
 
 CONTEXT = (
     "cup_height_m",
@@ -55,6 +64,7 @@ class ScaleTiltSkill:
         pour_tilt_rad: float = math.radians(10.0),
         done_tilt_rad: float = math.radians(3.0),
         target: str = "glass",
+        finish_share: float | None = None,
     ) -> None:
         self.channel, self.rate_hz, self.target = channel, rate_hz, target
         self.tolerance_m, self.rate_margin_rad_s, self.lip_short_m = (
@@ -63,6 +73,9 @@ class ScaleTiltSkill:
             lip_short_m,
         )
         self.pour_tilt_rad, self.done_tilt_rad = pour_tilt_rad, done_tilt_rad
+        if finish_share is not None and not 0.0 < finish_share < 1.0:
+            raise ValueError(f"finish_share must lie in (0, 1), not {finish_share}")
+        self.finish_share = finish_share
         self._phase: str | None = None
 
     # -- what a subclass gives -----------------------------------------------------------
@@ -99,7 +112,7 @@ class ScaleTiltSkill:
         )
         self._phase = name if self._stream.begin(name, streamed, self.channel) else None
         self._tare_kg: float | None = None
-        self._tilted = False
+        self._tilted, self._returning, self._peak_rad = False, False, 0.0
         self.begin_pour()
 
     def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
@@ -120,12 +133,19 @@ class ScaleTiltSkill:
             if self.uses_scale
             else math.nan
         )
-        omega = float(self.command(tilt, volume))
-        if not math.isfinite(omega):
-            omega = 0.0  # a rule that breaks holds the tilt
+        if self._returning:
+            omega = RETURN_RAD_S
+        else:
+            omega = float(self.command(tilt, volume))
+            if not math.isfinite(omega):
+                omega = 0.0  # a rule that breaks holds the tilt
         alpha = self._stream.advance(omega, 1.0 / self.rate_hz)
+        self._peak_rad = max(self._peak_rad, alpha)
         if alpha >= self.pour_tilt_rad:
             self._tilted = True
+        share = self.finish_share
+        if self._tilted and share is not None and alpha < share * self._peak_rad:
+            self._returning = True
         if self._tilted and alpha <= self.done_tilt_rad:
             self._stream.done = True
         return self._stream.values()

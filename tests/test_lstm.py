@@ -23,6 +23,8 @@ from cbmc.learners.lstm import (
     run_sequence,
     save_weights,
 )
+from cbmc.learners.lstm_skill import FINISH_SHARE, PouringLSTM
+from cbmc.learners.scale_skill import RETURN_RAD_S, ScaleTiltSkill
 from cbmc.learners.sequence_set import CHANNELS, TRUTH_CHANNELS, Pour
 from cbmc.learners.tilt_stream import DONE_WAIT_S, HOLD_WAIT_S, TiltStream
 
@@ -254,6 +256,55 @@ def test_the_constant_velocity_baseline_tilts_until_the_scale_reads_the_goal():
     assert skill.update(_sample(0.0, 52.0)) == {}
     with pytest.raises(ValueError, match="v_desired_ml"):
         skill.reset({k: v for k, v in CONTEXT.items() if k != "v_desired_ml"})
+
+
+class _StallingTiltBack(ScaleTiltSkill):
+    """A rule that pours as M0 did in its stalled pour (similar-tapered-cup, context 2):
+    forward to 0.8 rad, back to 0.22 rad, then forward again and held at 0.4 rad."""
+
+    def begin_pour(self) -> None:
+        self.calls, self.stage = 0, "forward"
+
+    def command(self, tilt_rad: float, volume_ml: float) -> float:
+        self.calls += 1
+        alpha = self._stream.alpha_rad
+        if self.stage == "forward" and alpha >= 0.8:
+            self.stage = "back"
+        if self.stage == "back" and alpha <= 0.22:
+            self.stage = "drift"
+        return {"forward": 0.5, "back": -0.3}.get(self.stage, 0.05 if alpha < 0.4 else 0.0)
+
+
+def _pour_for(skill: ScaleTiltSkill, seconds: float) -> list[float]:
+    """The commanded tilt at each 60 Hz update of one pour phase [rad]."""
+    skill.reset(CONTEXT)
+    skill.begin_phase("drink-1", STREAMED)
+    tilts = []
+    for _ in range(round(seconds * 60)):
+        values = skill.update(_sample(skill._stream.alpha_rad, 10.0))
+        tilts.append(skill._stream.alpha_rad)
+    assert values["drink-1/wait"] in (HOLD_WAIT_S, DONE_WAIT_S)
+    return tilts
+
+
+def test_the_finish_brings_the_cup_upright_where_the_rule_stalls_tilted():
+    stalled = _StallingTiltBack()
+    tilts = _pour_for(stalled, 40.0)
+    assert max(tilts) >= 0.8 and tilts[-1] == pytest.approx(0.4, abs=0.01)
+    assert not stalled._stream.done  # the phase would run to its time limit
+    finishing = _StallingTiltBack(finish_share=0.5)
+    tilts = _pour_for(finishing, 40.0)
+    assert finishing._stream.done and tilts[-1] == 0.0
+    top = tilts.index(max(tilts))
+    below = next(i for i in range(top, len(tilts)) if tilts[i] < 0.5 * tilts[top])
+    # from there down at RETURN_RAD_S, the rule no longer asked; before it, no stall
+    assert tilts[below] - tilts[below + 1] == pytest.approx(-RETURN_RAD_S / 60.0)
+    assert min(tilts[top : below + 1]) > 0.22 and finishing.calls == below + 1
+    assert PouringLSTM().finish_share == FINISH_SHARE
+    assert ConstantVelocityPour(20.0, 30.0).finish_share is None
+    for bad in (0.0, 1.0, -0.5):
+        with pytest.raises(ValueError, match="finish_share must lie in"):
+            _StallingTiltBack(finish_share=bad)
 
 
 def test_tilt_stream_places_the_lip_short_of_the_glass_along_the_lean():

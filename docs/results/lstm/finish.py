@@ -1,0 +1,79 @@
+"""Table I again with the skill's finish (``ScaleTiltSkill``'s ``finish_share``, on by
+default for the LSTM since this script): M0 (the committed ``learners/m0.npz``) on paper
+002's cup and the five similar containers, the campaign's 15 contexts each, pour by pour
+beside the committed campaign's (which ran without it).
+
+The pours run (or resume) into ``OUT/episodes.jsonl``; ``OUT/finish.json`` gives per
+container the stats of the committed and of the new pours, and each pour whose result
+changed.
+
+    python docs/results/lstm/finish.py docs/results/lstm/episodes.jsonl.gz \
+        docs/results/lstm/finish --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import json
+from pathlib import Path
+
+from cbmc.runner.evaluation.pours import SIMILAR, pour_specs, pour_stats
+from cbmc.runner.pour_trial import default_frame
+from cbmc.runner.practice import run_series
+
+M0 = Path(__file__).parent / "learners" / "m0.npz"
+POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("ledger", help="the committed campaign's episodes.jsonl.gz")
+    parser.add_argument("out")
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args()
+    with gzip.open(args.ledger, "rt", encoding="utf-8") as f:
+        before = {x["name"]: x for x in (json.loads(line) for line in f if line.strip())}
+    out = Path(args.out)
+    specs = pour_specs("m0", "lstm", SIMILAR, POURS, SEED, str(M0), default_frame())
+    after = {x["name"]: x for x in run_series(specs, out / "episodes.jsonl", args.workers)}
+    changed = [
+        {
+            "name": name,
+            "before": {k: before[name][k] for k in ("poured_ml", "ended_by")},
+            "after": {k: new[k] for k in ("poured_ml", "ended_by")},
+        }
+        for name, new in after.items()
+        if (before[name]["poured_ml"], before[name]["ended_by"])
+        != (new["poured_ml"], new["ended_by"])
+    ]
+    report = {
+        "made_by": f"python docs/results/lstm/finish.py {args.ledger} {args.out} "
+        f"--workers {args.workers}",
+        "weights": str(M0.relative_to(Path(__file__).parents[3])),
+        "by_container": {
+            c: {
+                "committed": pour_stats(
+                    [before[s.name] for s in specs if s.context.container == c]
+                ),
+                "with_finish": pour_stats(
+                    [after[s.name] for s in specs if s.context.container == c]
+                ),
+            }
+            for c in SIMILAR
+        },
+        "changed_pours": changed,
+    }
+    for key in ("committed", "with_finish"):  # summary.json's headline: every pour counted
+        report[f"similar_mean_abs_error_ml_{key}"] = round(
+            sum(
+                report["by_container"][c][key]["mean_abs_error_with_failed_ml"] for c in SIMILAR[1:]
+            )
+            / len(SIMILAR[1:]),
+            2,
+        )
+    (out / "finish.json").write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
