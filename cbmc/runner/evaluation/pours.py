@@ -176,7 +176,7 @@ def by_container(lines: Sequence[dict[str, Any]], prefix: str) -> dict[str, Any]
     }
 
 
-def _mean_over(
+def mean_over(
     block: dict[str, Any], containers: Sequence[str], key: str = "mean_abs_error_with_failed_ml"
 ) -> float | None:
     """The mean over containers of one statistic (None unless every container has it)."""
@@ -352,10 +352,10 @@ def evaluate_lstm(
         # every pour counts in the headline, failed ones with what they poured (paper 000
         # reports every pour); the tables give the counted pours beside them
         summary["headline"] = {
-            "similar_mean_abs_error_ml": _mean_over(summary["table1"], SIMILAR[1:]),
-            "novel_before_gip_mean_abs_error_ml": _mean_over(summary["table3"]["before"], NOVEL),
-            "novel_after_gip_mean_abs_error_ml": _mean_over(after, NOVEL),
-            "constant_velocity_mean_abs_error_ml": _mean_over(table2, cv_keys),
+            "similar_mean_abs_error_ml": mean_over(summary["table1"], SIMILAR[1:]),
+            "novel_before_gip_mean_abs_error_ml": mean_over(summary["table3"]["before"], NOVEL),
+            "novel_after_gip_mean_abs_error_ml": mean_over(after, NOVEL),
+            "constant_velocity_mean_abs_error_ml": mean_over(table2, cv_keys),
             "trained_container_mean_abs_error_ml": summary["table1"]["paper002-cup"].get(
                 "mean_abs_error_with_failed_ml"
             ),

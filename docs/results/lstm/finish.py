@@ -18,7 +18,7 @@ import gzip
 import json
 from pathlib import Path
 
-from cbmc.runner.evaluation.pours import SIMILAR, pour_specs, pour_stats
+from cbmc.runner.evaluation.pours import SIMILAR, mean_over, pour_specs, pour_stats
 from cbmc.runner.pour_trial import default_frame
 from cbmc.runner.practice import run_series
 
@@ -65,13 +65,8 @@ def main() -> None:
         "changed_pours": changed,
     }
     for key in ("committed", "with_finish"):  # summary.json's headline: every pour counted
-        report[f"similar_mean_abs_error_ml_{key}"] = round(
-            sum(
-                report["by_container"][c][key]["mean_abs_error_with_failed_ml"] for c in SIMILAR[1:]
-            )
-            / len(SIMILAR[1:]),
-            2,
-        )
+        per = {c: block[key] for c, block in report["by_container"].items()}
+        report[f"similar_mean_abs_error_ml_{key}"] = mean_over(per, SIMILAR[1:])
     (out / "finish.json").write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
 
 
