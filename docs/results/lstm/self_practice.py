@@ -1,0 +1,90 @@
+"""M0 practised in its own training containers and fine-tuned on what it did there (ours,
+beyond paper 000), then Table I again: GiP's relabelling (Sec. III-B) used against exposure
+bias instead of for a new container.
+
+M0 is trained on demonstrations: in closed loop it sees its own tilts and the plant's
+volumes, and stops 13-19 ml short at high fills (docs/results.md, "Paper 000"). Here it
+pours ``--pours`` practices in each of the nine containers of its training set
+(``cbmc.runner.practice.practice_specs``: fills and goals drawn as the evaluation's, from
+the practices' own random stream), each relabelled with what it poured (v_desired := the
+scale's final reading), and is fine-tuned on the demonstrations together with them
+(``--epochs`` at ``--learning-rate``; the last epoch kept). No evaluation container and no
+evaluation context is used before Table I: the similar containers, the 15 contexts each of
+the campaign, poured by the fine-tuned model. The committed M0's pours with the same code
+(``finish/episodes.jsonl``) are the comparison.
+
+Steps resume (ledgers, the model file). Writes under OUT: ``practice.jsonl`` and
+``practice.h5`` (the practice recordings, one sequence data set), ``model.npz``,
+``episodes.jsonl`` and ``self-practice.json``.
+
+    python docs/results/lstm/self_practice.py docs/results/lstm/finish/episodes.jsonl \
+        docs/results/lstm/self-practice --pours 8 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+
+from cbmc.data import sequence_set
+from cbmc.learners.sequence_set import read_sequence_set, write_sequence_set
+from cbmc.runner.evaluation.pours import SIMILAR, by_container, mean_over, pour_specs, pour_stats
+from cbmc.runner.pour_trial import default_frame
+from cbmc.runner.practice import fine_tune, practice_specs, recordings, run_series
+
+M0 = Path(__file__).parent / "learners" / "m0.npz"
+POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
+STYLE = "paper000"  # M0's training pours (cbmc.runner.evaluation.pours.train_m0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("baseline", help="the committed M0's Table I pours with this code")
+    parser.add_argument("out")
+    parser.add_argument("--pours", type=int, default=8, help="practices per container")
+    parser.add_argument("--epochs", type=int, default=30)
+    parser.add_argument("--learning-rate", type=float, default=1e-3)
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args()
+    out = Path(args.out)
+    demos = [p for p in read_sequence_set(sequence_set()).pours if p.attrs.get("style") == STYLE]
+    containers = sorted({str(p.attrs["container"]) for p in demos})
+    specs = [s for c in containers for s in practice_specs(c, args.pours, str(M0), out, SEED)]
+    practice = run_series(specs, out / "practice.jsonl", args.workers)
+    bundle = out / "practice.h5"  # the recordings in one file, then the single ones go
+    if not bundle.exists():
+        attrs = {"rate_hz": 60.0, "made_by": "docs/results/lstm/self_practice.py"}
+        write_sequence_set(bundle, recordings(practice), attrs)
+    shutil.rmtree(out / "recordings", ignore_errors=True)
+    practised = read_sequence_set(bundle).pours
+    model = out / "model.npz"
+    if not model.exists():
+        provenance = {
+            "self_practice": {"containers": containers, "pours_per_container": args.pours},
+            "demonstrations": len(demos),
+        }
+        fine_tune(M0, [*demos, *practised], model, provenance, args.learning_rate, args.epochs)
+    table = pour_specs("self", "lstm", SIMILAR, POURS, SEED, str(model), default_frame())
+    lines = run_series(table, out / "episodes.jsonl", args.workers)
+    with open(args.baseline, encoding="utf-8") as f:
+        baseline = [json.loads(line) for line in f if line.strip()]
+    tables = {"m0": by_container(baseline, "m0"), "self_practised": by_container(lines, "self")}
+    report = {
+        "made_by": f"python docs/results/lstm/self_practice.py {args.baseline} {args.out} "
+        f"--pours {args.pours} --epochs {args.epochs} --learning-rate {args.learning_rate} "
+        f"--workers {args.workers}",
+        "base_model": str(M0.relative_to(Path(__file__).parents[3])),
+        "practice_containers": containers,
+        "practice": pour_stats(practice),
+        "practice_failed_to_run": len(specs) - len(practice),
+        "fine_tuning": {"epochs": args.epochs, "learning_rate": args.learning_rate},
+        "table1": tables,
+        "similar_mean_abs_error_ml": {k: mean_over(t, SIMILAR[1:]) for k, t in tables.items()},
+    }
+    (out / "self-practice.json").write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
