@@ -27,6 +27,14 @@ together on the turntable's demonstrations (``data/turntable.csv``, rows as
   line of that change against the signed penalty (over-pour +, under-pour -). ``refine``
   takes the failed demonstration nearest to a failed try (in standardised units), its
   parameter, and changes it by the line's value at the try's penalty.
+- ``VolumeModel`` (ours, beyond the paper): what the failures also hold is how much each
+  pour moved. A Gaussian process (scikit-learn, RBF kernel with a length scale per column
+  plus white noise, standardised inputs) regresses the volume out of the cup [ml] on the
+  state without p, from every demonstration the turntable's window did not cut short,
+  successes and failures alike; ``solve`` sets one column where the prediction meets a
+  target. ``SVMSearch.plan_volume`` is Algorithm 1's state with its pour time solved for p,
+  ``recover_volume`` the next try's after a miss (the model shifted by the miss the robot
+  measured).
 """
 
 from __future__ import annotations
@@ -289,6 +297,49 @@ class RecoveryRules:
         return out
 
 
+class VolumeModel:
+    """The volume a pour moves out of the cup [ml] from its state (see the module): a
+    Gaussian process on the columns ``columns`` of the states (standardised)."""
+
+    def __init__(self, columns: Sequence[int], seed: int = 0) -> None:
+        self.columns, self.seed = tuple(columns), seed
+
+    def fit(self, states: np.ndarray, out_ml: np.ndarray) -> VolumeModel:
+        """Fit on (N, D) states and the (N,) volumes out of the cup [ml] they moved."""
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+        x = np.asarray(states, dtype=float)[:, self.columns]
+        y = np.asarray(out_ml, dtype=float)
+        if len(x) != len(y) or len(x) < 2 * x.shape[1]:
+            raise ValueError(f"{len(y)} volumes for {len(x)} states of {x.shape[1]} columns")
+        self.mean_, self.scale_ = x.mean(axis=0), x.std(axis=0)
+        self.scale_[self.scale_ <= 1e-12] = 1.0
+        kernel = ConstantKernel() * RBF(np.ones(x.shape[1])) + WhiteKernel()
+        self.gp_ = GaussianProcessRegressor(
+            kernel, normalize_y=True, n_restarts_optimizer=2, random_state=self.seed
+        ).fit((x - self.mean_) / self.scale_, y)
+        self.count_ = len(y)
+        return self
+
+    def predict(self, states: np.ndarray) -> np.ndarray:
+        """The volume out of the cup [ml] for (..., D) states."""
+        x = np.asarray(states, dtype=float)
+        z = (x[..., self.columns] - self.mean_) / self.scale_
+        return self.gp_.predict(z.reshape(-1, len(self.columns))).reshape(x.shape[:-1])
+
+    def solve(
+        self, state: np.ndarray, column: int, target_ml: float, low: float, high: float
+    ) -> float:
+        """The value of ``column`` in [low, high] whose predicted volume is nearest
+        ``target_ml``, the rest of ``state`` held (a grid of 401 values: the prediction need
+        not be monotone)."""
+        values = np.linspace(low, high, 401)
+        states = np.tile(np.asarray(state, dtype=float), (len(values), 1))
+        states[:, column] = values
+        return float(values[np.argmin(np.abs(self.predict(states) - target_ml))])
+
+
 class SVMSearch:
     """Paper 003's learner on a demonstration table: the classifier over every pour, the
     search of Algorithm 1 and the rules of Algorithm 2 (see the module).
@@ -296,6 +347,10 @@ class SVMSearch:
     ``fit(rows, context, parameters)``: rows with the ``context`` and ``parameters``
     columns, ``success`` (bool), ``penalty_ml`` (signed) and ``changed`` (the parameter the
     demonstrator named after a failure, "" otherwise)."""
+
+    TOLERANCE_ML = 7.5
+    """How near p [ml] the model must put a try before ``recover_volume`` moves a second
+    column: half the turntable task's band (p +- 15 ml)."""
 
     def __init__(self, levels: int = 10, seed: int = 0) -> None:
         self.levels, self.seed = levels, seed
@@ -323,6 +378,33 @@ class SVMSearch:
             bounds,
         )
         self.recovery_ = self._recovery(rows, failed)
+        return self.fit_volume(rows)
+
+    def fit_volume(
+        self,
+        rows: Sequence[dict[str, Any]],
+        time_column: str = "pour_time_s",
+        flow_column: str = "alpha_rad",
+    ) -> SVMSearch:
+        """The volume model from the rows ``fit`` was given that the window did not cut
+        short (rows carry ``sensed_out_ml`` and ``cut_short``; a table without them, or
+        without the two columns among the parameters, gives none), and the fastest a
+        successful demonstration poured (volume out / ``time_column``) [ml/s]. Also adds
+        them to a search fitted before the volume model existed."""
+        if len(rows) != len(self.states_):
+            raise ValueError(f"{len(rows)} rows for a search fitted on {len(self.states_)}")
+        self.columns_ = (*self.context_, *self.parameters_)
+        self.time_column_, self.flow_column_ = time_column, flow_column
+        self.volume_: VolumeModel | None = None
+        fields = all("sensed_out_ml" in r and "cut_short" in r for r in rows)
+        if fields and {time_column, flow_column} <= set(self.parameters_):
+            whole = np.array([not r["cut_short"] for r in rows])
+            out = np.array([float(r["sensed_out_ml"]) for r in rows])
+            without_p = [j for j, name in enumerate(self.columns_) if name != self.context_[0]]
+            model = VolumeModel(without_p, seed=self.seed)
+            self.volume_ = model.fit(self.states_[whole], out[whole])
+            rate = out / self.states_[:, self.columns_.index(time_column)]
+            self.fastest_ml_s_ = float(rate[self.success_ & whole].max())
         return self
 
     def _recovery(self, rows: Sequence[dict[str, Any]], failed: list[int]) -> RecoveryRules:
@@ -366,6 +448,57 @@ class SVMSearch:
             self.svm_, self.states_, self.success_, context, levels=self.levels
         )
 
+    def plan_volume(self, context: Sequence[float]) -> np.ndarray:
+        """Ours: Algorithm 1's parameters for ``context`` (its first entry p [ml]) aimed at
+        p by the volume model (``_aim``)."""
+        state = np.array([*context, *self.plan(context)], dtype=float)
+        return self._aim(state, float(context[0]), {})[len(self.context_) :]
+
+    def recover_volume(
+        self, state: Sequence[float], out_ml: float, cut_short: bool, limits: dict[str, float]
+    ) -> np.ndarray:
+        """Ours: the next try after ``state`` moved ``out_ml`` out of the cup (as the robot
+        measured it), aimed at p (``_aim``) by the model shifted by its miss on that pour
+        (not on a pour the window cut short: its volume is the window's), within ``limits``
+        (the most a column may become: the pour time the window leaves)."""
+        state = np.array(state, dtype=float)
+        if self.volume_ is None:
+            raise ValueError("no volume model: the table gives no sensed_out_ml / cut_short")
+        offset = 0.0 if cut_short else out_ml - float(self.volume_.predict(state))
+        return self._aim(state, float(state[0]) - offset, limits)[len(self.context_) :]
+
+    def _aim(self, state: np.ndarray, target_ml: float, limits: dict[str, float]) -> np.ndarray:
+        """``state`` with the pour time solved for a predicted ``target_ml``, no shorter than
+        p at the fastest successful demonstration's rate (faster pours spill: the
+        demonstrations' spill grows with their rate) unless ``limits`` leave less; if the
+        prediction there still misses by more than ``TOLERANCE_ML`` (the time at the end of
+        its range), the flow column (the tilt) solved too."""
+        if self.volume_ is None:
+            raise ValueError("no volume model: the table gives no sensed_out_ml / cut_short")
+        slowest = float(state[0]) / self.fastest_ml_s_
+        state = self._solve(state, self.time_column_, target_ml, limits, slowest)
+        if abs(float(self.volume_.predict(state)) - target_ml) > self.TOLERANCE_ML:
+            state = self._solve(state, self.flow_column_, target_ml, limits)
+        return state
+
+    def _solve(
+        self,
+        state: np.ndarray,
+        name: str,
+        target_ml: float,
+        limits: dict[str, float],
+        at_least: float = -np.inf,
+    ) -> np.ndarray:
+        """``state`` with column ``name`` solved for ``target_ml`` within the demonstrated
+        range, at most ``limits[name]`` and (where that leaves room) at least ``at_least``."""
+        j = self.columns_.index(name)
+        low, high = float(self.states_[:, j].min()), float(self.states_[:, j].max())
+        high = max(low, min(high, limits.get(name, high)))
+        low = min(max(low, at_least), high)
+        out = state.copy()
+        out[j] = self.volume_.solve(state, j, target_ml, low, high)
+        return out
+
     def refine(self, state: Sequence[float], penalty_ml: float) -> np.ndarray:
         """Algorithm 2: the next try's parameters after a failed ``state`` (context and
         parameters) with the signed penalty the robot measured."""
@@ -384,5 +517,12 @@ class SVMSearch:
                     names[j]: round(v, 2) for j, v in self.recovery_.sensitivity_.items()
                 },
                 "recovery_pairs": {names[j]: n for j, n in self.recovery_.pairs_.items()},
+                "volume_model": None
+                if self.volume_ is None
+                else {
+                    "demonstrations": self.volume_.count_,
+                    "fastest_success_ml_s": round(self.fastest_ml_s_, 1),
+                    "kernel": str(self.volume_.gp_.kernel_),
+                },
             }
         ]

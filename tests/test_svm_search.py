@@ -8,7 +8,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cbmc.learners.svm_search import QuadraticSVM, RefinementRules, search_parameters
+from cbmc.data import turntable_table
+from cbmc.learners.svm_search import (
+    QuadraticSVM,
+    RefinementRules,
+    SVMSearch,
+    VolumeModel,
+    search_parameters,
+)
+from cbmc.learners.tilt_profile import PARAMETERS
+from cbmc.runner.turntable import CONTEXT
+from cbmc.runner.turntable_demos import read_rows
 
 
 def _demos(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -114,3 +124,39 @@ def test_a_recovery_step_keeps_within_the_upper_limit_and_turns_to_another_param
     assert free[0] > 1.5 and free[1] == 1.5
     held = rules.refine(state, -30.0, upper={0: 1.5})
     assert held[0] == 1.5 and held[1] > 1.5
+
+
+def test_the_volume_model_learns_a_known_flow_and_solves_for_a_volume():
+    """volume = 40 ml/s x t x tilt: the model predicts it and solves t for a volume."""
+    rng = np.random.default_rng(3)
+    states = np.column_stack([rng.uniform(50, 250, 80), rng.uniform(0.5, 4.0, 80)])
+    states = np.column_stack([states, rng.uniform(0.5, 1.5, 80)])  # p, t, tilt
+    out = 40.0 * states[:, 1] * states[:, 2] + rng.normal(0.0, 0.5, 80)
+    model = VolumeModel([1, 2]).fit(states, out)  # p (column 0) left out
+    probe = np.array([[100.0, 2.0, 1.2], [0.0, 3.0, 0.8]])
+    assert np.allclose(model.predict(probe), [96.0, 96.0], atol=3.0)
+    t = model.solve(np.array([999.0, 1.0, 1.25]), 1, 150.0, 0.5, 4.0)
+    assert t == pytest.approx(150.0 / (40.0 * 1.25), abs=0.05)
+    assert model.solve(np.array([0.0, 1.0, 1.0]), 1, 400.0, 0.5, 2.0) == 2.0  # at the bound
+    with pytest.raises(ValueError, match="volumes for"):
+        VolumeModel([1, 2]).fit(states[:3], out[:3])
+
+
+def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
+    """On data/turntable.csv: Algorithm 1's pour aimed at p by the volume model; after a
+    measured over-pour the next try is shorter, after a cut pour it fits the window."""
+    rows = read_rows(turntable_table())
+    search = SVMSearch().fit(rows, CONTEXT, PARAMETERS)
+    assert search.volume_.count_ == sum(not r["cut_short"] for r in rows)
+    context = [160.0, 0.3, 560.0]  # p, table speed, f: inside the demonstrations
+    params = search.plan_volume(context)
+    state = np.array([*context, *params])
+    assert abs(search.volume_.predict(state) - 160.0) <= SVMSearch.TOLERANCE_ML
+    t = PARAMETERS.index("pour_time_s")
+    more = search.volume_.predict(state) + 30.0  # the robot measured 30 ml more
+    shorter = search.recover_volume(state, more, False, {})
+    assert shorter[t] < params[t]
+    cut = search.recover_volume(state, 50.0, True, {"pour_time_s": 1.0})
+    assert cut[t] <= 1.0
+    with pytest.raises(ValueError, match="rows for a search fitted on"):
+        search.fit_volume(rows[:10])

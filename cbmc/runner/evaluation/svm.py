@@ -21,6 +21,13 @@ drawn as the demonstrations drew them (``cbmc.runner.turntable_demos``), on anot
   neither was cut short, it is set where the line through their errors crosses zero (a
   secant step, kept within the demonstrated range and the window), else the recovery rule
   again.
+- ``svm-volume`` (ours, beyond the paper): the failures used for what else they hold, how
+  much each pour moved. ``SVMSearch.plan_volume``: Algorithm 1's parameters with the pour
+  time solved for p by a Gaussian-process model of the volume out of the cup
+  (``cbmc.learners.svm_search.VolumeModel``, fitted on every demonstration the window did
+  not cut short); after a miss ``recover_volume``: the model shifted by the miss the robot
+  measured, the pour time solved again within the window, and the tilt too if that is not
+  enough.
 - ``rf``: ``RandomForestBounds`` (paper 002's learner: 100 trees, R^2_adj rule) on the
   successful demonstrations, context (p, v, f) -> each parameter; the try pours the centre
   of its bounds. One try (it has no rule for a failure).
@@ -63,8 +70,8 @@ from cbmc.runner.turntable_demos import FILL_RANGE, P_RANGE_ML, demonstration_st
 
 SPEEDS = (0.2, 0.3, 0.4)
 """The table speeds of the evaluation [rad/s] (the demonstrations: 0.15-0.45)."""
-LEARNERS = ("svm", "svm-recovery", "rf")
-SEARCHES = ("svm", "svm-recovery")
+LEARNERS = ("svm", "svm-recovery", "rf", "svm-volume")
+SEARCHES = ("svm", "svm-recovery", "svm-volume")
 
 
 class SuccessForest:
@@ -143,7 +150,10 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         planner = joblib.load(spec.planners)["svm" if spec.learner in SEARCHES else "rf"]
         frame = load_motion_frame(spec.frame).bind({}, use_defaults=True)
         task, context = spec.task, spec.task.context()
-        params = planner.plan(context)
+        if spec.learner == "svm-volume":
+            params = planner.plan_volume(context)
+        else:
+            params = planner.plan(context)
         tries: list[dict[str, Any]] = []
         for k in range(spec.tries if spec.learner in SEARCHES else 1):
             profile = TiltProfile.of(params)
@@ -156,6 +166,12 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
             state = [*context, *profile.array()]
             if spec.learner == "svm":
                 params = planner.refine(state, sensed)
+            elif spec.learner == "svm-volume":
+                left = max(outcome.pour_time_left_s(profile), 0.0)
+                limits = {"pour_time_s": left}
+                params = planner.recover_volume(
+                    state, outcome.sensed_out_ml, outcome.cut_short, limits
+                )
             else:
                 # the robot's own two tries, where neither was cut short by the window
                 ours = k and not (tries[-2]["cut_short"] or tries[-1]["cut_short"])
@@ -328,6 +344,10 @@ def evaluate_svm(
             with atomic_path(path) as tmp:
                 joblib.dump(planners, tmp, compress=3)
         planners = joblib.load(path)
+        if getattr(planners["svm"], "volume_", None) is None:  # a campaign begun before it
+            planners["svm"].fit_volume(read_rows(table))
+            with atomic_path(path) as tmp:
+                joblib.dump(planners, tmp, compress=3)
         specs = [
             TrialSpec(learner, s, i, eval_task(seed, s, i), tries, str(path), str(frame))
             for s in range(len(SPEEDS))
@@ -361,6 +381,14 @@ def evaluate_svm(
             "mean_tries": svm["mean_tries"],
             "cv_accuracy": round(planners["svm"].svm_.cv_accuracy_, 4),
             "rf_success_rate": rf["first_try_success_rate"],
+        }
+        volume = summary["by_learner"]["svm-volume"]["all"]
+        summary["headline_volume"] = {
+            "first_try_success_rate": volume["first_try_success_rate"],
+            "success_rate_within_3_tries": task_stats(
+                [line for line in lines if line["learner"] == "svm-volume"], 3
+            )["success_rate_within_tries"],
+            "mean_tries": volume["mean_tries"],
         }
         summary["headline_recovery"] = {
             "success_rate_within_3_tries": task_stats(
