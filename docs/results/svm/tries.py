@@ -17,8 +17,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-LEARNERS = ("svm", "svm-recovery", "rf")
-COLOURS = {"svm": "tab:blue", "svm-recovery": "tab:green", "rf": "tab:orange"}
+LEARNERS = ("svm", "svm-recovery", "rf", "svm-volume")
+COLOURS = {
+    "svm": "tab:blue",
+    "svm-recovery": "tab:green",
+    "rf": "tab:orange",
+    "svm-volume": "tab:red",
+}
 
 
 def main(ledger: str, out: str) -> None:
@@ -40,12 +45,12 @@ def main(ledger: str, out: str) -> None:
                 for k in (1, 2, 3)
             ]
             top.bar(
-                np.arange(3) + 0.27 * (n - 1), within, 0.26, label=learner, color=COLOURS[learner]
+                np.arange(3) + 0.2 * (n - 1.5), within, 0.19, label=learner, color=COLOURS[learner]
             )
             for x in mine:
                 errors = [t["poured_ml"] - x["p_ml"] for t in x["tries"]]
                 bottom.plot(
-                    np.arange(1, len(errors) + 1) + 0.08 * (n - 1),
+                    np.arange(1, len(errors) + 1) + 0.06 * (n - 1.5),
                     errors,
                     "o-",
                     color=COLOURS[learner],
