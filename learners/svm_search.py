@@ -32,9 +32,10 @@ together on the turntable's demonstrations (``data/turntable.csv``, rows as
   plus white noise, standardised inputs) regresses the volume out of the cup [ml] on the
   state without p, from every demonstration the turntable's window did not cut short,
   successes and failures alike; ``solve`` sets one column where the prediction meets a
-  target. ``SVMSearch.plan_volume`` is Algorithm 1's state with its pour time solved for p,
-  ``recover_volume`` the next try's after a miss (the model shifted by the miss the robot
-  measured).
+  target. ``SVMSearch.plan_volume`` is Algorithm 1's state with its pour time solved for p
+  (no faster than the fastest successful demonstration poured; the tilt solved too where
+  the time cannot reach p), ``recover_volume`` the next try's after a miss (the model
+  shifted by the miss the robot measured, the time within what the window left).
 """
 
 from __future__ import annotations
@@ -349,8 +350,8 @@ class SVMSearch:
     demonstrator named after a failure, "" otherwise)."""
 
     TOLERANCE_ML = 7.5
-    """How near p [ml] the model must put a try before ``recover_volume`` moves a second
-    column: half the turntable task's band (p +- 15 ml)."""
+    """How near p [ml] the model must put a try by its pour time before ``_aim`` moves the
+    tilt too: half the turntable task's band (p +- 15 ml)."""
 
     def __init__(self, levels: int = 10, seed: int = 0) -> None:
         self.levels, self.seed = levels, seed
@@ -518,7 +519,7 @@ class SVMSearch:
                 },
                 "recovery_pairs": {names[j]: n for j, n in self.recovery_.pairs_.items()},
                 "volume_model": None
-                if self.volume_ is None
+                if getattr(self, "volume_", None) is None  # none, or fitted before it existed
                 else {
                     "demonstrations": self.volume_.count_,
                     "fastest_success_ml_s": round(self.fastest_ml_s_, 1),
