@@ -19,7 +19,7 @@ from cbmc.robots.level_surface import LevelSurface
 from cbmc.robots.plant import PouringPlant
 from cbmc.robots.profile_demonstrator import PROFILE_PARTICIPANTS, ProfileDemonstrator
 from cbmc.robots.scene import SceneConfig, build_scene
-from cbmc.runner.evaluation.svm import SuccessForest, task_stats
+from cbmc.runner.evaluation.svm import LEARNERS, SuccessForest, condition_headline, summarise, task_stats
 from cbmc.runner.turntable import (
     CONTEXT,
     OUT_OF_REACH,
@@ -265,6 +265,22 @@ def test_task_stats_count_the_tries_as_the_robot_made_them():
     assert stats["mean_tries"] == pytest.approx(2.0)
     assert stats["pours_misjudged_by_sensors"] == 1  # the last one read as a success
     assert stats["max_abs_sensed_minus_out_ml"] == pytest.approx(1.0)
+    # each condition's headline reads its own tasks
+    named = [
+        {**line, "learner": learner, "speed_rad_s": 0.2}
+        for learner in LEARNERS
+        for line in (lines if learner == "svm-volume" else lines[:1])
+    ]
+    summary = summarise(named, 3)
+    assert condition_headline(summary, named, "svm-volume") == {
+        "first_try_success_rate": pytest.approx(1 / 3, abs=1e-4),
+        "success_rate_within_3_tries": pytest.approx(2 / 3, abs=1e-4),
+        "mean_tries": pytest.approx(2.0),
+    }
+    assert condition_headline(summary, named, "svm-recovery", first_try=False) == {
+        "success_rate_within_3_tries": 1.0,
+        "mean_tries": 1.0,
+    }
 
 
 def test_a_pour_onto_the_turning_maker_runs_through_the_qp_and_the_sensors_see_it():

@@ -273,6 +273,21 @@ def summarise(lines: Sequence[dict[str, Any]], tries: int) -> dict[str, Any]:
     return out
 
 
+def condition_headline(
+    summary: dict[str, Any], lines: Sequence[dict[str, Any]], learner: str, first_try: bool = True
+) -> dict[str, Any]:
+    """One learner's headline: its first-try success (unless not asked), its success within
+    3 tries and its mean tries."""
+    block = summary["by_learner"][learner]["all"]
+    within = task_stats([line for line in lines if line["learner"] == learner], 3)
+    head = {"first_try_success_rate": block["first_try_success_rate"]} if first_try else {}
+    return {
+        **head,
+        "success_rate_within_3_tries": within["success_rate_within_tries"],
+        "mean_tries": block["mean_tries"],
+    }
+
+
 def svm_markdown(summary: dict[str, Any]) -> str:
     """The table per table speed for both learners."""
     tries = summary["settings"]["tries"]
@@ -371,31 +386,14 @@ def evaluate_svm(
             "pours_wall_time_s": round(sum(line["wall_time_s"] for line in lines), 1),
             **summarise(lines, tries),
         }
-        svm, rf = summary["by_learner"]["svm"]["all"], summary["by_learner"]["rf"]["all"]
-        ours = summary["by_learner"]["svm-recovery"]["all"]
+        rf = summary["by_learner"]["rf"]["all"]
         summary["headline"] = {
-            "first_try_success_rate": svm["first_try_success_rate"],
-            "success_rate_within_3_tries": task_stats(
-                [line for line in lines if line["learner"] == "svm"], 3
-            )["success_rate_within_tries"],
-            "mean_tries": svm["mean_tries"],
+            **condition_headline(summary, lines, "svm"),
             "cv_accuracy": round(planners["svm"].svm_.cv_accuracy_, 4),
             "rf_success_rate": rf["first_try_success_rate"],
         }
-        volume = summary["by_learner"]["svm-volume"]["all"]
-        summary["headline_volume"] = {
-            "first_try_success_rate": volume["first_try_success_rate"],
-            "success_rate_within_3_tries": task_stats(
-                [line for line in lines if line["learner"] == "svm-volume"], 3
-            )["success_rate_within_tries"],
-            "mean_tries": volume["mean_tries"],
-        }
-        summary["headline_recovery"] = {
-            "success_rate_within_3_tries": task_stats(
-                [line for line in lines if line["learner"] == "svm-recovery"], 3
-            )["success_rate_within_tries"],
-            "mean_tries": ours["mean_tries"],
-        }
+        summary["headline_volume"] = condition_headline(summary, lines, "svm-volume")
+        summary["headline_recovery"] = condition_headline(summary, lines, "svm-recovery", first_try=False)
         with atomic_path(out / "summary.json") as tmp:
             tmp.write_text(json.dumps(summary, indent=1), encoding="utf-8")
         with atomic_path(out / "svm.md") as tmp:
