@@ -19,7 +19,13 @@ from cbmc.robots.level_surface import LevelSurface
 from cbmc.robots.plant import PouringPlant
 from cbmc.robots.profile_demonstrator import PROFILE_PARTICIPANTS, ProfileDemonstrator
 from cbmc.robots.scene import SceneConfig, build_scene
-from cbmc.runner.evaluation.svm import LEARNERS, SuccessForest, condition_headline, summarise, task_stats
+from cbmc.runner.evaluation.svm import (
+    LEARNERS,
+    SuccessForest,
+    condition_headline,
+    summarise,
+    task_stats,
+)
 from cbmc.runner.turntable import (
     CONTEXT,
     OUT_OF_REACH,

@@ -393,7 +393,9 @@ def evaluate_svm(
             "rf_success_rate": rf["first_try_success_rate"],
         }
         summary["headline_volume"] = condition_headline(summary, lines, "svm-volume")
-        summary["headline_recovery"] = condition_headline(summary, lines, "svm-recovery", first_try=False)
+        summary["headline_recovery"] = condition_headline(
+            summary, lines, "svm-recovery", first_try=False
+        )
         with atomic_path(out / "summary.json") as tmp:
             tmp.write_text(json.dumps(summary, indent=1), encoding="utf-8")
         with atomic_path(out / "svm.md") as tmp:
