@@ -1,7 +1,9 @@
 """How well ``VolumeModel`` predicts what a pour moves out of the cup: 10-fold
 cross-validation over the turntable demonstrations the window did not cut short, grouped by
 task (a task's pours are held out together, so that a retry never sits beside its first
-try), with the model ``SVMSearch`` fits (the state without p).
+try), with the model ``SVMSearch`` fits (the state without p). Beside it, the same pours'
+spill by their rate (volume out / t_p), the reason ``SVMSearch.plan_volume`` pours no
+faster than the fastest successful demonstration.
 
     python docs/results/svm/volume_cv.py docs/results/svm/volume-cv.json
 """
@@ -20,6 +22,7 @@ from cbmc.runner.turntable import CONTEXT
 from cbmc.runner.turntable_demos import read_rows
 
 FOLDS = 10
+RATE_EDGES_ML_S = (0.0, 60.0, 100.0, 150.0, 200.0, 400.0)
 
 
 def main() -> None:
@@ -40,6 +43,22 @@ def main() -> None:
         model = VolumeModel(without_p).fit(states[~test], out[~test])
         predicted[test] = model.predict(states[test])
     error = np.abs(predicted - out)
+    rate = out / states[:, columns.index("pour_time_s")]
+    spilled = np.array([float(r["spilled_ml"]) for r in rows])
+    success = np.array([bool(r["success"]) for r in rows])
+    by_rate = []
+    for low, high in zip(RATE_EDGES_ML_S[:-1], RATE_EDGES_ML_S[1:], strict=True):
+        inside = (rate >= low) & (rate < high)
+        by_rate.append(
+            {
+                "rate_ml_s": [low, high],
+                "pours": int(inside.sum()),
+                "spilling_over_3_ml": int((spilled[inside] > 3.0).sum()),
+                "mean_spilled_ml": round(float(spilled[inside].mean()), 2)
+                if inside.any()
+                else None,
+            }
+        )
     report = {
         "made_by": f"python docs/results/svm/volume_cv.py {args.out}",
         "pours": len(rows),
@@ -49,6 +68,8 @@ def main() -> None:
         "median_abs_error_ml": round(float(np.median(error)), 2),
         "share_within_7_5_ml": round(float(np.mean(error <= 7.5)), 3),
         "share_within_15_ml": round(float(np.mean(error <= 15.0)), 3),
+        "fastest_success_ml_s": round(float(rate[success].max()), 1),
+        "spill_by_rate": by_rate,
     }
     with open(args.out, "w", encoding="utf-8") as f:
         json.dump(report, f, indent=1)
