@@ -13,9 +13,15 @@ evaluation context is used before Table I: the similar containers, the 15 contex
 the campaign, poured by the fine-tuned model. The committed M0's pours with the same code
 (``finish/episodes.jsonl``) are the comparison.
 
-Steps resume (ledgers, the model file). Writes under OUT: ``practice.jsonl`` and
+With ``--gip N``, Table III after batch GiP too: the fine-tuned model practises N pours in
+each novel container and is fine-tuned on them as the campaign does (``gip_batch``: the
+paper's learning rate and epochs, the campaign's practice contexts), then pours the
+campaign's 15 contexts there; the practices are its pours before GiP.
+
+Steps resume (ledgers, the model files). Writes under OUT: ``practice.jsonl`` and
 ``practice.h5`` (the practice recordings, one sequence data set), ``model.npz``,
-``episodes.jsonl`` and ``self-practice.json``.
+``episodes.jsonl``, ``gip/<container>/`` and ``gip-episodes.jsonl`` (with ``--gip``) and
+``self-practice.json``.
 
     python docs/results/lstm/self_practice.py docs/results/lstm/finish/episodes.jsonl \
         docs/results/lstm/self-practice --pours 8 --workers 2
@@ -27,16 +33,36 @@ import argparse
 import json
 import shutil
 from pathlib import Path
+from typing import Any
 
 from cbmc.data import sequence_set
 from cbmc.learners.sequence_set import read_sequence_set, write_sequence_set
-from cbmc.runner.evaluation.pours import SIMILAR, by_container, mean_over, pour_specs, pour_stats
+from cbmc.runner.evaluation.campaign import read_ledger
+from cbmc.runner.evaluation.pours import (
+    NOVEL,
+    SIMILAR,
+    by_container,
+    mean_over,
+    pour_specs,
+    pour_stats,
+)
 from cbmc.runner.pour_trial import default_frame
-from cbmc.runner.practice import fine_tune, practice_specs, recordings, run_series
+from cbmc.runner.practice import fine_tune, gip_batch, practice_specs, recordings, run_series
 
 M0 = Path(__file__).parent / "learners" / "m0.npz"
 POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 STYLE = "paper000"  # M0's training pours (cbmc.runner.evaluation.pours.train_m0)
+
+
+def bundle(lines: list[dict[str, Any]], where: Path) -> Path:
+    """The practice recordings of ``lines`` in one file, ``where/practice.h5``; the single
+    recordings under ``where/recordings`` go once it is written."""
+    path = where / "practice.h5"
+    if not path.exists():
+        attrs = {"rate_hz": 60.0, "made_by": "docs/results/lstm/self_practice.py"}
+        write_sequence_set(path, recordings(lines), attrs)
+    shutil.rmtree(where / "recordings", ignore_errors=True)
+    return path
 
 
 def main() -> None:
@@ -46,6 +72,7 @@ def main() -> None:
     parser.add_argument("--pours", type=int, default=8, help="practices per container")
     parser.add_argument("--epochs", type=int, default=30)
     parser.add_argument("--learning-rate", type=float, default=1e-3)
+    parser.add_argument("--gip", type=int, default=0, help="practices per novel container")
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
     out = Path(args.out)
@@ -53,12 +80,7 @@ def main() -> None:
     containers = sorted({str(p.attrs["container"]) for p in demos})
     specs = [s for c in containers for s in practice_specs(c, args.pours, str(M0), out, SEED)]
     practice = run_series(specs, out / "practice.jsonl", args.workers)
-    bundle = out / "practice.h5"  # the recordings in one file, then the single ones go
-    if not bundle.exists():
-        attrs = {"rate_hz": 60.0, "made_by": "docs/results/lstm/self_practice.py"}
-        write_sequence_set(bundle, recordings(practice), attrs)
-    shutil.rmtree(out / "recordings", ignore_errors=True)
-    practised = read_sequence_set(bundle).pours
+    practised = read_sequence_set(bundle(practice, out)).pours
     model = out / "model.npz"
     if not model.exists():
         provenance = {
@@ -68,8 +90,7 @@ def main() -> None:
         fine_tune(M0, [*demos, *practised], model, provenance, args.learning_rate, args.epochs)
     table = pour_specs("self", "lstm", SIMILAR, POURS, SEED, str(model), default_frame())
     lines = run_series(table, out / "episodes.jsonl", args.workers)
-    with open(args.baseline, encoding="utf-8") as f:
-        baseline = [json.loads(line) for line in f if line.strip()]
+    baseline = list(read_ledger(Path(args.baseline)).values())
     tables = {"m0": by_container(baseline, "m0"), "self_practised": by_container(lines, "self")}
     report = {
         "made_by": f"python docs/results/lstm/self_practice.py {args.baseline} {args.out} "
@@ -83,6 +104,32 @@ def main() -> None:
         "table1": tables,
         "similar_mean_abs_error_ml": {k: mean_over(t, SIMILAR[1:]) for k, t in tables.items()},
     }
+    if args.gip:
+        report["made_by"] += f" --gip {args.gip}"
+        frame = default_frame()
+        gip = {}
+        for c in NOVEL:
+            gip[c] = gip_batch(model, c, args.gip, out / "gip" / c, SEED, args.workers, frame=frame)
+            bundle(list(read_ledger(out / "gip" / c / "practice.jsonl").values()), out / "gip" / c)
+        after = [
+            spec
+            for c in NOVEL
+            for spec in pour_specs(f"gip-{c}", "lstm", (c,), POURS, SEED, gip[c]["model"], frame)
+        ]
+        done = run_series(after, out / "gip-episodes.jsonl", args.workers)
+        practised_in = {
+            c: list(read_ledger(out / "gip" / c / "practice.jsonl").values()) for c in NOVEL
+        }
+        report["table3"] = {
+            c: {
+                "before_gip_practice": pour_stats(practised_in[c]),
+                "after_gip": pour_stats([x for x in done if x["container"] == c]),
+            }
+            for c in NOVEL
+        }
+        report["novel_after_gip_mean_abs_error_ml"] = mean_over(
+            {c: t["after_gip"] for c, t in report["table3"].items()}, NOVEL
+        )
     (out / "self-practice.json").write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
 
 
