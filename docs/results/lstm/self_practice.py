@@ -24,7 +24,7 @@ Steps resume (ledgers, the model files). Writes under OUT: ``practice.jsonl`` an
 ``self-practice.json``.
 
     python docs/results/lstm/self_practice.py docs/results/lstm/finish/episodes.jsonl \
-        docs/results/lstm/self-practice --pours 8 --workers 2
+        docs/results/lstm/self-practice --pours 8 --workers 2 [--gip 12]
 """
 
 from __future__ import annotations
