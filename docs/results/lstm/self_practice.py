@@ -107,19 +107,17 @@ def main() -> None:
     if args.gip:
         report["made_by"] += f" --gip {args.gip}"
         frame = default_frame()
-        gip = {}
+        gip, practised_in = {}, {}
         for c in NOVEL:
             gip[c] = gip_batch(model, c, args.gip, out / "gip" / c, SEED, args.workers, frame=frame)
-            bundle(list(read_ledger(out / "gip" / c / "practice.jsonl").values()), out / "gip" / c)
+            practised_in[c] = list(read_ledger(out / "gip" / c / "practice.jsonl").values())
+            bundle(practised_in[c], out / "gip" / c)
         after = [
             spec
             for c in NOVEL
             for spec in pour_specs(f"gip-{c}", "lstm", (c,), POURS, SEED, gip[c]["model"], frame)
         ]
         done = run_series(after, out / "gip-episodes.jsonl", args.workers)
-        practised_in = {
-            c: list(read_ledger(out / "gip" / c / "practice.jsonl").values()) for c in NOVEL
-        }
         report["table3"] = {
             c: {
                 "before_gip_practice": pour_stats(practised_in[c]),

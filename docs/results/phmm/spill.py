@@ -66,7 +66,7 @@ def campaign(lines: Sequence[dict[str, Any]]) -> dict[str, Any]:
     for name in COMPARED["phmm"]:
         mine = [r for r in rows if r["learner"] == name]
         if len(mine) < 2:
-            continue  # the classic HMM ends no drink of the fresh cup
+            continue  # a condition with fewer than two counted drinks has no SD
         out[name] = {
             "all": _split(mine),
             "by_drink": {
