@@ -31,15 +31,19 @@ together on the turntable's demonstrations (``data/turntable.csv``, rows as
   pour moved. A Gaussian process (scikit-learn, RBF kernel with a length scale per column
   plus white noise, standardised inputs) regresses the volume out of the cup [ml] on the
   state without p, from every demonstration the turntable's window did not cut short,
-  successes and failures alike; ``solve`` sets one column where the prediction meets a
-  target. ``SVMSearch.plan_volume`` is Algorithm 1's state with its pour time solved for p
-  (no faster than the fastest successful demonstration poured; the tilt solved too where
-  the time cannot reach p), ``recover_volume`` the next try's after a miss (the model
-  shifted by the miss the robot measured, the time within what the window left).
+  successes and failures alike. ``SVMSearch.plan_volume`` keeps Algorithm 1's omega and
+  alpha_f and chooses alpha and t_p on a grid (``SVMSearch._aim``): of the pours that end
+  their tilt before the window closes and whose prediction lands within ``TOLERANCE_ML``
+  of p with two standard deviations to spare, the one that pours no faster than the
+  demonstrators' typical rate (the demonstrations' spill grows with the rate), then the
+  surest; ``recover_volume`` the next try's after a miss (the model shifted by the miss
+  the robot measured). Both take the time the window leaves when the pour begins, which
+  the robot knows then (``cbmc.runner.turntable.run_turntable_pour``'s ``plan``).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -325,20 +329,15 @@ class VolumeModel:
 
     def predict(self, states: np.ndarray) -> np.ndarray:
         """The volume out of the cup [ml] for (..., D) states."""
+        return self.predict_std(states)[0]
+
+    def predict_std(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The volume out of the cup [ml] for (..., D) states and its standard deviation
+        [ml] (large where the demonstrations are far)."""
         x = np.asarray(states, dtype=float)
         z = (x[..., self.columns] - self.mean_) / self.scale_
-        return self.gp_.predict(z.reshape(-1, len(self.columns))).reshape(x.shape[:-1])
-
-    def solve(
-        self, state: np.ndarray, column: int, target_ml: float, low: float, high: float
-    ) -> float:
-        """The value of ``column`` in [low, high] whose predicted volume is nearest
-        ``target_ml``, the rest of ``state`` held (a grid of 401 values: the prediction need
-        not be monotone)."""
-        values = np.linspace(low, high, 401)
-        states = np.tile(np.asarray(state, dtype=float), (len(values), 1))
-        states[:, column] = values
-        return float(values[np.argmin(np.abs(self.predict(states) - target_ml))])
+        mean, std = self.gp_.predict(z.reshape(-1, len(self.columns)), return_std=True)
+        return mean.reshape(x.shape[:-1]), std.reshape(x.shape[:-1])
 
 
 class SVMSearch:
@@ -350,8 +349,14 @@ class SVMSearch:
     demonstrator named after a failure, "" otherwise)."""
 
     TOLERANCE_ML = 7.5
-    """How near p [ml] the model must put a try by its pour time before ``_aim`` moves the
-    tilt too: half the turntable task's band (p +- 15 ml)."""
+    """How near p [ml] ``_aim`` puts a try, two standard deviations of the model's
+    prediction included: half the turntable task's band (p +- 15 ml)."""
+    MARGIN_S = 0.25
+    """How long before the window closes a pour's tilt-back is to begin [s] (the skill's
+    60 Hz steps and the arm's lag)."""
+    GRID = (16, 41, 16)
+    """How many tilts, pour times and final tilts ``_aim`` weighs, over their demonstrated
+    ranges."""
 
     def __init__(self, levels: int = 10, seed: int = 0) -> None:
         self.levels, self.seed = levels, seed
@@ -385,28 +390,37 @@ class SVMSearch:
         self,
         rows: Sequence[dict[str, Any]],
         time_column: str = "pour_time_s",
-        flow_column: str = "alpha_rad",
+        tilt_column: str = "alpha_rad",
+        tilt_rate_column: str = "omega_rad_s",
+        final_tilt_column: str = "final_tilt_rad",
     ) -> SVMSearch:
         """The volume model from the rows ``fit`` was given that the window did not cut
         short (rows carry ``sensed_out_ml`` and ``cut_short``; a table without them, or
-        without the two columns among the parameters, gives none), and the fastest a
-        successful demonstration poured (volume out / ``time_column``) [ml/s]. Also adds
-        them to a search fitted before the volume model existed."""
+        without the four columns among the parameters, gives none), and the median rate a
+        successful demonstration poured at (volume out / ``time_column``) [ml/s]. Also adds
+        them to a search fitted before they existed."""
         if len(rows) != len(self.states_):
             raise ValueError(f"{len(rows)} rows for a search fitted on {len(self.states_)}")
         self.columns_ = (*self.context_, *self.parameters_)
-        self.time_column_, self.flow_column_ = time_column, flow_column
+        self.time_column_, self.tilt_column_ = time_column, tilt_column
+        self.tilt_rate_column_, self.final_tilt_column_ = tilt_rate_column, final_tilt_column
         self.volume_: VolumeModel | None = None
         fields = all("sensed_out_ml" in r and "cut_short" in r for r in rows)
-        if fields and {time_column, flow_column} <= set(self.parameters_):
+        named = {time_column, tilt_column, tilt_rate_column, final_tilt_column}
+        if fields and named <= set(self.parameters_):
             whole = np.array([not r["cut_short"] for r in rows])
             out = np.array([float(r["sensed_out_ml"]) for r in rows])
             without_p = [j for j, name in enumerate(self.columns_) if name != self.context_[0]]
             model = VolumeModel(without_p, seed=self.seed)
             self.volume_ = model.fit(self.states_[whole], out[whole])
             rate = out / self.states_[:, self.columns_.index(time_column)]
-            self.fastest_ml_s_ = float(rate[self.success_ & whole].max())
+            self.typical_ml_s_ = float(np.median(rate[self.success_ & whole]))
         return self
+
+    def has_volume_model(self) -> bool:
+        """Whether the volume model and what ``_aim`` needs beside it are there (a search
+        pickled by an earlier version may lack them: ``fit_volume`` adds them)."""
+        return getattr(self, "volume_", None) is not None and hasattr(self, "final_tilt_column_")
 
     def _recovery(self, rows: Sequence[dict[str, Any]], failed: list[int]) -> RecoveryRules:
         """The recovery rules from consecutive pours of a task (rows carry ``task``,
@@ -449,56 +463,67 @@ class SVMSearch:
             self.svm_, self.states_, self.success_, context, levels=self.levels
         )
 
-    def plan_volume(self, context: Sequence[float]) -> np.ndarray:
-        """Ours: Algorithm 1's parameters for ``context`` (its first entry p [ml]) aimed at
-        p by the volume model (``_aim``)."""
+    def plan_volume(self, context: Sequence[float], time_left_s: float = math.inf) -> np.ndarray:
+        """Ours: Algorithm 1's parameters for ``context`` (its first entry p [ml]), alpha and
+        t_p chosen by the volume model (``_aim``) for a pour that begins ``time_left_s``
+        before the window closes."""
         state = np.array([*context, *self.plan(context)], dtype=float)
-        return self._aim(state, float(context[0]), {})[len(self.context_) :]
+        return self._aim(state, float(context[0]), time_left_s)[len(self.context_) :]
 
     def recover_volume(
-        self, state: Sequence[float], out_ml: float, cut_short: bool, limits: dict[str, float]
+        self,
+        state: Sequence[float],
+        out_ml: float,
+        cut_short: bool,
+        time_left_s: float = math.inf,
     ) -> np.ndarray:
         """Ours: the next try after ``state`` moved ``out_ml`` out of the cup (as the robot
         measured it), aimed at p (``_aim``) by the model shifted by its miss on that pour
-        (not on a pour the window cut short: its volume is the window's), within ``limits``
-        (the most a column may become: the pour time the window leaves)."""
+        (not on a pour the window cut short: its volume is the window's), for a pour that
+        begins ``time_left_s`` before the window closes."""
         state = np.array(state, dtype=float)
-        if self.volume_ is None:
-            raise ValueError("no volume model: the table gives no sensed_out_ml / cut_short")
+        self._need_volume_model()
         offset = 0.0 if cut_short else out_ml - float(self.volume_.predict(state))
-        return self._aim(state, float(state[0]) - offset, limits)[len(self.context_) :]
+        return self._aim(state, float(state[0]) - offset, time_left_s)[len(self.context_) :]
 
-    def _aim(self, state: np.ndarray, target_ml: float, limits: dict[str, float]) -> np.ndarray:
-        """``state`` with the pour time solved for a predicted ``target_ml``, no shorter than
-        p at the fastest successful demonstration's rate (faster pours spill: the
-        demonstrations' spill grows with their rate) unless ``limits`` leave less; if the
-        prediction there still misses by more than ``TOLERANCE_ML`` (the time at the end of
-        its range), the flow column (the tilt) solved too."""
-        if self.volume_ is None:
-            raise ValueError("no volume model: the table gives no sensed_out_ml / cut_short")
-        slowest = float(state[0]) / self.fastest_ml_s_
-        state = self._solve(state, self.time_column_, target_ml, limits, slowest)
-        if abs(float(self.volume_.predict(state)) - target_ml) > self.TOLERANCE_ML:
-            state = self._solve(state, self.flow_column_, target_ml, limits)
-        return state
+    def _need_volume_model(self) -> None:
+        if not self.has_volume_model():
+            raise ValueError("no volume model: fit_volume() on rows with sensed_out_ml, cut_short")
 
-    def _solve(
-        self,
-        state: np.ndarray,
-        name: str,
-        target_ml: float,
-        limits: dict[str, float],
-        at_least: float = -np.inf,
-    ) -> np.ndarray:
-        """``state`` with column ``name`` solved for ``target_ml`` within the demonstrated
-        range, at most ``limits[name]`` and (where that leaves room) at least ``at_least``."""
-        j = self.columns_.index(name)
-        low, high = float(self.states_[:, j].min()), float(self.states_[:, j].max())
-        high = max(low, min(high, limits.get(name, high)))
-        low = min(max(low, at_least), high)
-        out = state.copy()
-        out[j] = self.volume_.solve(state, j, target_ml, low, high)
-        return out
+    def _aim(self, state: np.ndarray, target_ml: float, time_left_s: float) -> np.ndarray:
+        """``state`` with alpha, t_p and alpha_f chosen on a ``GRID`` over their
+        demonstrated ranges (alpha_f no less than alpha, as in every demonstration), omega
+        held (see the module): of the pours whose tilt (alpha / omega) and pour time end
+        ``MARGIN_S`` before ``time_left_s`` and whose prediction is within
+        ``TOLERANCE_ML`` of ``target_ml`` with two standard deviations to spare, the least
+        above the typical rate (p / t_p against ``typical_ml_s_``), then the surest; if none
+        is that sure, the surest that fits the window; if none fits, the shortest."""
+        self._need_volume_model()
+        names = (self.tilt_column_, self.time_column_, self.final_tilt_column_)
+        columns = [self.columns_.index(n) for n in names]
+        axes = [
+            np.linspace(self.states_[:, j].min(), self.states_[:, j].max(), n)
+            for j, n in zip(columns, self.GRID, strict=True)
+        ]
+        tilt, time, final = (g.ravel() for g in np.meshgrid(*axes, indexing="ij"))
+        keep = final >= tilt
+        tilt, time, final = tilt[keep], time[keep], final[keep]
+        states = np.tile(state, (len(tilt), 1))
+        states[:, columns[0]], states[:, columns[1]], states[:, columns[2]] = tilt, time, final
+        mean, std = self.volume_.predict_std(states)
+        doubt = np.abs(mean - target_ml) + 2.0 * std
+        duration = tilt / state[self.columns_.index(self.tilt_rate_column_)] + time
+        fits = duration <= time_left_s - self.MARGIN_S
+        sure = fits & (doubt <= self.TOLERANCE_ML)
+        if sure.any():
+            over = np.maximum(float(state[0]) / time - self.typical_ml_s_, 0.0)
+            least = sure & (over <= over[sure].min() + 1e-9)
+            best = int(np.argmin(np.where(least, doubt, np.inf)))
+        elif fits.any():
+            best = int(np.argmin(np.where(fits, doubt, np.inf)))
+        else:
+            best = int(np.argmin(duration))
+        return states[best]
 
     def refine(self, state: Sequence[float], penalty_ml: float) -> np.ndarray:
         """Algorithm 2: the next try's parameters after a failed ``state`` (context and
@@ -519,10 +544,10 @@ class SVMSearch:
                 },
                 "recovery_pairs": {names[j]: n for j, n in self.recovery_.pairs_.items()},
                 "volume_model": None
-                if getattr(self, "volume_", None) is None  # none, or fitted before it existed
+                if not self.has_volume_model()  # none, or fitted before it existed
                 else {
                     "demonstrations": self.volume_.count_,
-                    "fastest_success_ml_s": round(self.fastest_ml_s_, 1),
+                    "typical_success_ml_s": round(self.typical_ml_s_, 1),
                     "kernel": str(self.volume_.gp_.kernel_),
                 },
             }

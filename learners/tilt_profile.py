@@ -10,17 +10,20 @@ rad/s, s); ``TiltProfileSkill`` pours one as a streamed learner: every update it
 commanded tilt along the profile, and ``cbmc.learners.tilt_stream.TiltStream`` turns it into
 the tilt rows, lip rows and rotational velocity limits of the frame's pouring phase, so the
 QP keeps the lip over the (moving) target while the profile runs. It reads only the cup's
-measured axis (kinematics); no scale.
+measured axis (kinematics) and the clock; no scale. A profile may also be chosen when the pour
+begins (``plan``), from the time the robot knows is left then.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import astuple, dataclass
 from typing import Any
 
 import numpy as np
 
+from cbmc.learners.base import Sensors, StreamedValue, sensor
 from cbmc.learners.scale_skill import ScaleTiltSkill
 from cbmc.learners.tilt_stream import MAX_TILT_RAD
 
@@ -81,15 +84,20 @@ class TiltProfile:
 class TiltProfileSkill(ScaleTiltSkill):
     """Pours ``profile`` (set before the episode, or by ``set_profile``) in the phase that
     streams channel ``tilt`` over ``target`` (the suffix of its lip rows' names: ``maker`` in
-    motionframes/pour-turntable.yaml)."""
+    motionframes/pour-turntable.yaml). With ``plan`` the profile is chosen when the pour
+    begins: ``plan`` gets the sensed time then [s] (the episode's clock) and returns it."""
 
     uses_scale = False
 
     def __init__(
-        self, profile: TiltProfile | None = None, target: str = "maker", **skill: Any
+        self,
+        profile: TiltProfile | None = None,
+        target: str = "maker",
+        plan: Callable[[float], TiltProfile] | None = None,
+        **skill: Any,
     ) -> None:
         super().__init__(target=target, **skill)
-        self.profile = profile
+        self.profile, self.plan = profile, plan
 
     def set_profile(self, profile: TiltProfile) -> None:
         self.profile = profile
@@ -100,7 +108,12 @@ class TiltProfileSkill(ScaleTiltSkill):
 
     def begin_pour(self) -> None:
         if self._phase is not None:  # the pouring phase (not the phases around it)
-            self._stage, self._poured_s = "tilt", 0.0
+            self._stage, self._poured_s, self._planned = "tilt", 0.0, False
+
+    def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
+        if self._phase is not None and self.plan is not None and not self._planned:
+            self.profile, self._planned = self.plan(float(sensor(sensors, "time_s"))), True
+        return super().update(sensors)
 
     def command(self, tilt_rad: float, volume_ml: float) -> float:
         """The profile's tilt rate now (the stage follows the commanded tilt, not the

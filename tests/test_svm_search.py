@@ -126,8 +126,9 @@ def test_a_recovery_step_keeps_within_the_upper_limit_and_turns_to_another_param
     assert held[0] == 1.5 and held[1] > 1.5
 
 
-def test_the_volume_model_learns_a_known_flow_and_solves_for_a_volume():
-    """volume = 40 ml/s x t x tilt: the model predicts it and solves t for a volume."""
+def test_the_volume_model_learns_a_known_flow_and_knows_where_it_is_unsure():
+    """volume = 40 ml/s x t x tilt: the model predicts it, surer inside the data than far
+    outside it."""
     rng = np.random.default_rng(3)
     states = np.column_stack([rng.uniform(50, 250, 80), rng.uniform(0.5, 4.0, 80)])
     states = np.column_stack([states, rng.uniform(0.5, 1.5, 80)])  # p, t, tilt
@@ -135,28 +136,41 @@ def test_the_volume_model_learns_a_known_flow_and_solves_for_a_volume():
     model = VolumeModel([1, 2]).fit(states, out)  # p (column 0) left out
     probe = np.array([[100.0, 2.0, 1.2], [0.0, 3.0, 0.8]])
     assert np.allclose(model.predict(probe), [96.0, 96.0], atol=3.0)
-    t = model.solve(np.array([999.0, 1.0, 1.25]), 1, 150.0, 0.5, 4.0)
-    assert t == pytest.approx(150.0 / (40.0 * 1.25), abs=0.05)
-    assert model.solve(np.array([0.0, 1.0, 1.0]), 1, 400.0, 0.5, 2.0) == 2.0  # at the bound
+    _, std = model.predict_std(np.array([[0.0, 2.0, 1.0], [0.0, 12.0, 4.0]]))
+    assert std[0] < 2.0 and std[1] > 5.0 * std[0]
     with pytest.raises(ValueError, match="volumes for"):
         VolumeModel([1, 2]).fit(states[:3], out[:3])
 
 
 def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
-    """On data/turntable.csv: Algorithm 1's pour aimed at p by the volume model; after a
-    measured over-pour the next try is shorter, after a cut pour it fits the window."""
+    """On data/turntable.csv: the pour aimed at p by the volume model, no faster than the
+    demonstrators' typical rate where the window leaves time, inside the window where it
+    leaves little; after a measured over-pour the next try pours less."""
     rows = read_rows(turntable_table())
     search = SVMSearch().fit(rows, CONTEXT, PARAMETERS)
     assert search.volume_.count_ == sum(not r["cut_short"] for r in rows)
-    context = [160.0, 0.3, 560.0]  # p, table speed, f: inside the demonstrations
+    a, w, t, f = (PARAMETERS.index(n) for n in PARAMETERS)
+
+    def aimed(context: list[float], params: np.ndarray, target_ml: float) -> None:
+        state = np.array([*context, *params])
+        assert abs(search.volume_.predict(state) - target_ml) <= SVMSearch.TOLERANCE_ML
+        assert params[f] >= params[a]
+        assert params[w] == pytest.approx(search.plan(context)[w])  # omega: Algorithm 1's
+
+    context = [160.0, 0.2, 560.0]  # p, table speed, f: inside the demonstrations
     params = search.plan_volume(context)
+    aimed(context, params, 160.0)
+    assert 160.0 / params[t] <= search.typical_ml_s_ + 1e-6
+    tight = search.plan_volume(context, 3.0)  # 3 s from the pour's start to the window's end
+    assert tight[a] / tight[w] + tight[t] <= 3.0 - SVMSearch.MARGIN_S + 1e-9
+    aimed(context, tight, 160.0)
+    none = search.plan_volume(context, 0.1)  # no pour fits: the shortest there is
+    assert none[t] == pytest.approx(search.states_[:, len(CONTEXT) + t].min())
     state = np.array([*context, *params])
-    assert abs(search.volume_.predict(state) - 160.0) <= SVMSearch.TOLERANCE_ML
-    t = PARAMETERS.index("pour_time_s")
     more = search.volume_.predict(state) + 30.0  # the robot measured 30 ml more
-    shorter = search.recover_volume(state, more, False, {})
-    assert shorter[t] < params[t]
-    cut = search.recover_volume(state, 50.0, True, {"pour_time_s": 1.0})
-    assert cut[t] <= 1.0
+    less = search.recover_volume(state, more, False)
+    assert search.volume_.predict(np.array([*context, *less])) < 160.0 - 20.0
+    cut = search.recover_volume(state, 50.0, True)  # a cut pour: aimed at p again
+    aimed(context, cut, 160.0)
     with pytest.raises(ValueError, match="rows for a search fitted on"):
         search.fit_volume(rows[:10])

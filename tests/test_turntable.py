@@ -102,6 +102,26 @@ def test_the_skill_commands_the_profile_tilt_then_pour_then_back():
     assert run[-1][1]["pour/max-rot-velocity"] > 2.5  # the way back at full rate
 
 
+def test_a_planned_skill_chooses_its_profile_once_when_the_pour_begins():
+    """``plan`` gets the sensed time of the pour phase's first update, once, and the
+    profile it returns is the one poured (the skill knows none before)."""
+    asked: list[float] = []
+    profile = TiltProfile(math.radians(30.0), 1.0, 0.5, math.radians(40.0))
+
+    def plan(now_s: float) -> TiltProfile:
+        asked.append(now_s)
+        return profile
+
+    skill = TiltProfileSkill(None, rate_hz=100.0, tolerance_m=0.0, plan=plan)
+    skill.reset(_context())
+    skill.begin_phase("pour", {"pour/wait": "tilt"})
+    for k in range(200):
+        skill.update({"cup_rotation": UPRIGHT, "scale_kg": None, "time_s": 3.0 + k / 100})
+    assert asked == [3.0] and skill.profile is profile and skill.poured_through
+    with pytest.raises(ValueError, match="a profile or a plan"):
+        run_turntable_pour(None, TurntableTask(100.0, 0.3, 0.7), profile, plan=plan)
+
+
 def test_score_is_paper_003s_band_with_a_signed_penalty():
     assert score(100.0, 100.0 + TOLERANCE_ML, 0.0) == (True, 0.0)
     assert score(100.0, 130.0, 0.0) == (False, pytest.approx(130.0 - 100.0 - TOLERANCE_ML))
@@ -313,6 +333,24 @@ def test_the_window_cuts_a_pour_too_long_for_a_fast_table():
     assert outcome.pour_ended_by == "event" and outcome.cut_short
     assert outcome.finished and not outcome.success
     assert outcome.sensed_penalty_ml(task.p_ml) < 0.0  # the robot knows it was cut short
+
+
+def test_a_pour_planned_when_it_begins_ends_its_tilt_inside_the_window():
+    """A fast table (in reach 5.24 s): planned from the time the window leaves when the pour
+    begins (the real carry), a profile as long as that reaches its tilt-back in time."""
+    frame = load_motion_frame(default_frame()).bind({}, use_defaults=True)
+    task = TurntableTask(150.0, 0.4, 0.6, seed=6)
+    left: list[float] = []
+
+    def plan(left_s: float) -> TiltProfile:
+        left.append(left_s)
+        alpha, omega = math.radians(50.0), 0.6
+        return TiltProfile(alpha, omega, left_s - alpha / omega - 0.3, math.radians(60.0))
+
+    outcome = run_turntable_pour(frame, task, None, plan=plan)
+    assert len(left) == 1
+    assert left[0] == pytest.approx(task.window_s - outcome.pour_start_s, abs=0.02)
+    assert not outcome.cut_short and outcome.finished and outcome.poured_ml > 20.0
 
 
 def test_the_secant_step_aims_the_changed_parameter_at_zero_error():

@@ -24,6 +24,7 @@ alpha_f) with ``motionframes/pour-turntable.yaml``:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -183,14 +184,23 @@ class PourOutcome:
 
 
 def run_turntable_pour(
-    frame: Any, task: TurntableTask, profile: TiltProfile, max_time_s: float = 40.0
+    frame: Any,
+    task: TurntableTask,
+    profile: TiltProfile | None,
+    max_time_s: float = 40.0,
+    plan: Callable[[float], TiltProfile] | None = None,
 ) -> PourOutcome:
-    """Pour ``profile`` in ``task`` with the bound turntable ``frame`` (one MuJoCo episode)."""
+    """Pour ``profile`` in ``task`` with the bound turntable ``frame`` (one MuJoCo episode).
+    With ``plan`` the profile is chosen when the pour begins: ``plan`` gets the time left
+    before the window closes then [s] (the table's encoder tells the robot) and returns it."""
     from cbmc.runner.drinks import learner_context
     from cbmc.runner.episode import run_episode
 
+    if (profile is None) == (plan is None):
+        raise ValueError("run_turntable_pour needs a profile or a plan, not both")
     config = task.config()
-    skill = TiltProfileSkill(profile, lip_short_m=0.0)
+    at_pour = None if plan is None else (lambda now_s: plan(task.window_s - now_s))
+    skill = TiltProfileSkill(profile, lip_short_m=0.0, plan=at_pour)
     skill.reset({**learner_context(config), "v_desired_ml": task.p_ml})
     window = ReachWindow(task.window_s)
     made: dict[str, OutflowGauge] = {}

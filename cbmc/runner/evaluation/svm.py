@@ -149,44 +149,11 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
     try:
         planner = joblib.load(spec.planners)["svm" if spec.learner in SEARCHES else "rf"]
         frame = load_motion_frame(spec.frame).bind({}, use_defaults=True)
-        task, context = spec.task, spec.task.context()
+        task = spec.task
         if spec.learner == "svm-volume":
-            params = planner.plan_volume(context)
+            tries = volume_tries(planner, frame, task, spec.tries)
         else:
-            params = planner.plan(context)
-        tries: list[dict[str, Any]] = []
-        for k in range(spec.tries if spec.learner in SEARCHES else 1):
-            profile = TiltProfile.of(params)
-            tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + k)
-            outcome = run_turntable_pour(frame, tried, profile)
-            sensed = outcome.sensed_penalty_ml(task.p_ml)
-            tries.append({**profile.to_dict(), **outcome.to_dict(), "sensed_penalty_ml": sensed})
-            if sensed == 0.0 or spec.learner not in SEARCHES:
-                break
-            state = [*context, *profile.array()]
-            if spec.learner == "svm":
-                params = planner.refine(state, sensed)
-            elif spec.learner == "svm-volume":
-                left = max(outcome.pour_time_left_s(profile), 0.0)
-                limits = {"pour_time_s": left}
-                params = planner.recover_volume(
-                    state, outcome.sensed_out_ml, outcome.cut_short, limits
-                )
-            else:
-                # the robot's own two tries, where neither was cut short by the window
-                ours = k and not (tries[-2]["cut_short"] or tries[-1]["cut_short"])
-                step = secant_step(tries[-2], tries[-1], task.p_ml, planner) if ours else None
-                error = outcome.sensed_out_ml - task.p_ml
-                left = max(outcome.pour_time_left_s(profile), 0.0)
-                if step is not None:  # nor may a secant step outlast the window
-                    i = PARAMETERS.index("pour_time_s")
-                    step[i] = min(step[i], max(left, profile.pour_time_s))
-                    params = step
-                else:
-                    if outcome.cut_short:  # the pour first fits the window, then is mended
-                        i = len(CONTEXT) + PARAMETERS.index("pour_time_s")
-                        state[i] = min(state[i], left)
-                    params = planner.recover(state, error, {"pour_time_s": left})
+            tries = profile_tries(spec, planner, frame)
         line = {
             "name": spec.name,
             "condition": spec.name,
@@ -202,6 +169,79 @@ def run_trial(spec: TrialSpec) -> dict[str, Any]:
         return {"name": spec.name, "line": line}
     except Exception:  # a task that breaks must not take the campaign with it
         return {"name": spec.name, "error": traceback.format_exc()}
+
+
+def profile_tries(spec: TrialSpec, planner: Any, frame: Any) -> list[dict[str, Any]]:
+    """The tries of ``svm``, ``svm-recovery`` (up to ``spec.tries``) and ``rf`` (one), each
+    profile chosen before its pour (see the module)."""
+    task, context = spec.task, spec.task.context()
+    params = planner.plan(context)
+    tries: list[dict[str, Any]] = []
+    for k in range(spec.tries if spec.learner in SEARCHES else 1):
+        profile = TiltProfile.of(params)
+        tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + k)
+        outcome = run_turntable_pour(frame, tried, profile)
+        sensed = outcome.sensed_penalty_ml(task.p_ml)
+        tries.append({**profile.to_dict(), **outcome.to_dict(), "sensed_penalty_ml": sensed})
+        if sensed == 0.0 or spec.learner not in SEARCHES:
+            break
+        state = [*context, *profile.array()]
+        if spec.learner == "svm":
+            params = planner.refine(state, sensed)
+        else:
+            # the robot's own two tries, where neither was cut short by the window
+            ours = k and not (tries[-2]["cut_short"] or tries[-1]["cut_short"])
+            step = secant_step(tries[-2], tries[-1], task.p_ml, planner) if ours else None
+            error = outcome.sensed_out_ml - task.p_ml
+            left = max(outcome.pour_time_left_s(profile), 0.0)
+            if step is not None:  # nor may a secant step outlast the window
+                i = PARAMETERS.index("pour_time_s")
+                step[i] = min(step[i], max(left, profile.pour_time_s))
+                params = step
+            else:
+                if outcome.cut_short:  # the pour first fits the window, then is mended
+                    i = len(CONTEXT) + PARAMETERS.index("pour_time_s")
+                    state[i] = min(state[i], left)
+                params = planner.recover(state, error, {"pour_time_s": left})
+    return tries
+
+
+def volume_tries(planner: Any, frame: Any, task: TurntableTask, tries: int) -> list[dict[str, Any]]:
+    """``svm-volume``'s tries of ``task`` (see the module): each pour's profile chosen when
+    the pour begins, from the time the window leaves then (``time_left_s`` in its record),
+    the first by ``plan_volume``, the next after a miss by ``recover_volume``."""
+    context = task.context()
+    done: list[dict[str, Any]] = []
+    chosen: list[tuple[float, TiltProfile]] = []  # (time left, profile) per pour
+
+    def plan(left_s: float) -> TiltProfile:
+        if not done:
+            values = planner.plan_volume(context, left_s)
+        else:
+            last = done[-1]
+            state = [*context, *(last[n] for n in PARAMETERS)]
+            values = planner.recover_volume(state, last["sensed_out_ml"], last["cut_short"], left_s)
+        chosen.append((left_s, TiltProfile.of(values)))
+        return chosen[-1][1]
+
+    for k in range(tries):
+        tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + k)
+        outcome = run_turntable_pour(frame, tried, None, plan=plan)
+        if len(chosen) != k + 1:
+            raise RuntimeError(f"{tried}: the pour phase never began, so nothing was planned")
+        left_s, profile = chosen[k]
+        sensed = outcome.sensed_penalty_ml(task.p_ml)
+        done.append(
+            {
+                **profile.to_dict(),
+                **outcome.to_dict(),
+                "sensed_penalty_ml": sensed,
+                "time_left_s": round(left_s, 3),
+            }
+        )
+        if sensed == 0.0:
+            break
+    return done
 
 
 def secant_step(
@@ -359,7 +399,7 @@ def evaluate_svm(
             with atomic_path(path) as tmp:
                 joblib.dump(planners, tmp, compress=3)
         planners = joblib.load(path)
-        if getattr(planners["svm"], "volume_", None) is None:  # a campaign begun before it
+        if not planners["svm"].has_volume_model():  # a campaign begun before it
             planners["svm"].fit_volume(read_rows(table))
             with atomic_path(path) as tmp:
                 joblib.dump(planners, tmp, compress=3)
