@@ -25,6 +25,7 @@ from cbmc.runner.evaluation.svm import (
     condition_headline,
     summarise,
     task_stats,
+    volume_tries,
 )
 from cbmc.runner.turntable import (
     CONTEXT,
@@ -351,6 +352,22 @@ def test_a_pour_planned_when_it_begins_ends_its_tilt_inside_the_window():
     assert len(left) == 1
     assert left[0] == pytest.approx(task.window_s - outcome.pour_start_s, abs=0.02)
     assert not outcome.cut_short and outcome.finished and outcome.poured_ml > 20.0
+
+
+def test_svm_volume_pours_what_it_planned_inside_the_window_on_the_shipped_table():
+    """The condition ``svm-volume`` on a fast table: the try records the time the window
+    left when the pour began (the measured carry), a prediction within the planner's
+    tolerance of p, and the pour is not cut short; what it poured is near p."""
+    from cbmc.data import turntable_table
+
+    search = SVMSearch().fit(read_rows(turntable_table()), CONTEXT, PARAMETERS)
+    frame = load_motion_frame(default_frame()).bind({}, use_defaults=True)
+    task = TurntableTask(120.0, 0.4, 0.7, seed=7)
+    (first, *_) = volume_tries(search, frame, task, 1)
+    assert first["time_left_s"] == pytest.approx(task.window_s - first["pour_start_s"], abs=0.02)
+    assert abs(first["predicted_ml"] - 120.0) + 2 * first["predicted_sd_ml"] <= 7.5
+    assert not first["cut_short"] and first["failed_cycles"] == 0
+    assert first["sensed_out_ml"] == pytest.approx(120.0, abs=TOLERANCE_ML)
 
 
 def test_the_secant_step_aims_the_changed_parameter_at_zero_error():

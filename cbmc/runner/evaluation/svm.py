@@ -22,12 +22,13 @@ drawn as the demonstrations drew them (``cbmc.runner.turntable_demos``), on anot
   secant step, kept within the demonstrated range and the window), else the recovery rule
   again.
 - ``svm-volume`` (ours, beyond the paper): the failures used for what else they hold, how
-  much each pour moved. ``SVMSearch.plan_volume``: Algorithm 1's parameters with the pour
-  time solved for p by a Gaussian-process model of the volume out of the cup
+  much each pour moved, and each pour chosen when it begins, from the time the window
+  leaves then (``volume_tries``). ``SVMSearch.plan_volume``: Algorithm 1's omega, and
+  alpha, t_p, alpha_f aimed at p by a Gaussian-process model of the volume out of the cup
   (``cbmc.learners.svm_search.VolumeModel``, fitted on every demonstration the window did
-  not cut short); after a miss ``recover_volume``: the model shifted by the miss the robot
-  measured, the pour time solved again within the window, and the tilt too if that is not
-  enough.
+  not cut short), inside the window, no faster than the demonstrators' typical rate where
+  that can reach p; after a miss ``recover_volume``: the model shifted by the miss the
+  robot measured, aimed again.
 - ``rf``: ``RandomForestBounds`` (paper 002's learner: 100 trees, R^2_adj rule) on the
   successful demonstrations, context (p, v, f) -> each parameter; the try pours the centre
   of its bounds. One try (it has no rule for a failure).
@@ -208,11 +209,14 @@ def profile_tries(spec: TrialSpec, planner: Any, frame: Any) -> list[dict[str, A
 
 def volume_tries(planner: Any, frame: Any, task: TurntableTask, tries: int) -> list[dict[str, Any]]:
     """``svm-volume``'s tries of ``task`` (see the module): each pour's profile chosen when
-    the pour begins, from the time the window leaves then (``time_left_s`` in its record),
-    the first by ``plan_volume``, the next after a miss by ``recover_volume``."""
+    the pour begins, from the time the window leaves then, the first by ``plan_volume``,
+    the next after a miss by ``recover_volume``. A try's record holds what the robot knew
+    when it chose: ``time_left_s``, and the volume model's ``predicted_ml`` and
+    ``predicted_sd_ml`` for the profile (a prediction short of p says the window cannot
+    hold the pour)."""
     context = task.context()
     done: list[dict[str, Any]] = []
-    chosen: list[tuple[float, TiltProfile]] = []  # (time left, profile) per pour
+    chosen: list[tuple[dict[str, float], TiltProfile]] = []  # what the robot knew, the profile
 
     def plan(left_s: float) -> TiltProfile:
         if not done:
@@ -221,23 +225,21 @@ def volume_tries(planner: Any, frame: Any, task: TurntableTask, tries: int) -> l
             last = done[-1]
             state = [*context, *(last[n] for n in PARAMETERS)]
             values = planner.recover_volume(state, last["sensed_out_ml"], last["cut_short"], left_s)
-        chosen.append((left_s, TiltProfile.of(values)))
-        return chosen[-1][1]
+        profile = TiltProfile.of(values)
+        mean, sd = planner.volume_.predict_std(np.array([*context, *profile.array()]))
+        known = {"time_left_s": left_s, "predicted_ml": float(mean), "predicted_sd_ml": float(sd)}
+        chosen.append(({k: round(v, 3) for k, v in known.items()}, profile))
+        return profile
 
     for k in range(tries):
         tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + k)
         outcome = run_turntable_pour(frame, tried, None, plan=plan)
         if len(chosen) != k + 1:
             raise RuntimeError(f"{tried}: the pour phase never began, so nothing was planned")
-        left_s, profile = chosen[k]
+        known, profile = chosen[k]
         sensed = outcome.sensed_penalty_ml(task.p_ml)
         done.append(
-            {
-                **profile.to_dict(),
-                **outcome.to_dict(),
-                "sensed_penalty_ml": sensed,
-                "time_left_s": round(left_s, 3),
-            }
+            {**profile.to_dict(), **outcome.to_dict(), "sensed_penalty_ml": sensed, **known}
         )
         if sensed == 0.0:
             break
