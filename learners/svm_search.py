@@ -32,13 +32,15 @@ together on the turntable's demonstrations (``data/turntable.csv``, rows as
   plus white noise, standardised inputs) regresses the volume out of the cup [ml] on the
   state without p, from every demonstration the turntable's window did not cut short,
   successes and failures alike. ``SVMSearch.plan_volume`` keeps Algorithm 1's omega and
-  alpha_f and chooses alpha and t_p on a grid (``SVMSearch._aim``): of the pours that end
+  chooses alpha, t_p and alpha_f on a grid (``SVMSearch._aim``): of the pours that end
   their tilt before the window closes and whose prediction lands within ``TOLERANCE_ML``
   of p with two standard deviations to spare, the one that pours no faster than the
   demonstrators' typical rate (the demonstrations' spill grows with the rate), then the
-  surest; ``recover_volume`` the next try's after a miss (the model shifted by the miss
-  the robot measured). Both take the time the window leaves when the pour begins, which
-  the robot knows then (``cbmc.runner.turntable.run_turntable_pour``'s ``plan``).
+  surest (where none is that sure: the best chance to land in the band, the final tilt
+  allowed past the demonstrated ones); ``recover_volume`` the next try's after a miss
+  (the model shifted by the miss the robot measured). Both take the time the window
+  leaves when the pour begins, which the robot knows only then
+  (``cbmc.runner.turntable.run_turntable_pour``'s ``plan``).
 """
 
 from __future__ import annotations
@@ -348,12 +350,18 @@ class SVMSearch:
     columns, ``success`` (bool), ``penalty_ml`` (signed) and ``changed`` (the parameter the
     demonstrator named after a failure, "" otherwise)."""
 
-    TOLERANCE_ML = 7.5
+    BAND_ML = 15.0
+    """The band a pour must land in: p +- this [ml] (paper 003's epsilon, the turntable
+    task's ``cbmc.runner.turntable.TOLERANCE_ML``)."""
+    TOLERANCE_ML = BAND_ML / 2
     """How near p [ml] ``_aim`` puts a try, two standard deviations of the model's
-    prediction included: half the turntable task's band (p +- 15 ml)."""
+    prediction included: half the band."""
     MARGIN_S = 0.25
     """How long before the window closes a pour's tilt-back is to begin [s] (the skill's
     60 Hz steps and the arm's lag)."""
+    BEYOND_RAD = 0.35
+    """How far past the demonstrated final tilts ``_aim`` looks when no pour within them is
+    sure to reach the target in the window [rad] (20 degrees)."""
     GRID = (16, 41, 16)
     """How many tilts, pour times and final tilts ``_aim`` weighs, over their demonstrated
     ranges."""
@@ -496,8 +504,12 @@ class SVMSearch:
         held (see the module): of the pours whose tilt (alpha / omega) and pour time end
         ``MARGIN_S`` before ``time_left_s`` and whose prediction is within
         ``TOLERANCE_ML`` of ``target_ml`` with two standard deviations to spare, the least
-        above the typical rate (p / t_p against ``typical_ml_s_``), then the surest; if none
-        is that sure, the surest that fits the window; if none fits, the shortest."""
+        above the typical rate (p / t_p against ``typical_ml_s_``), then the surest. If none
+        is that sure, the final tilts go on up to ``BEYOND_RAD`` past the demonstrated ones
+        (the model's doubt grows there) and the choice is made again; if still none is
+        sure, the pour that fits the window with the best chance to land within
+        ``BAND_ML`` of the target (the prediction taken as normal); if none fits, the
+        shortest."""
         self._need_volume_model()
         names = (self.tilt_column_, self.time_column_, self.final_tilt_column_)
         columns = [self.columns_.index(n) for n in names]
@@ -505,6 +517,26 @@ class SVMSearch:
             np.linspace(self.states_[:, j].min(), self.states_[:, j].max(), n)
             for j, n in zip(columns, self.GRID, strict=True)
         ]
+        best = self._choose(state, target_ml, time_left_s, columns, axes, sure_only=True)
+        if best is None:
+            final = axes[2]
+            step = final[1] - final[0]
+            beyond = final[-1] + step * np.arange(1, int(self.BEYOND_RAD / step) + 1)
+            axes[2] = np.concatenate([final, beyond])
+            best = self._choose(state, target_ml, time_left_s, columns, axes, sure_only=False)
+        return best
+
+    def _choose(
+        self,
+        state: np.ndarray,
+        target_ml: float,
+        time_left_s: float,
+        columns: list[int],
+        axes: list[np.ndarray],
+        sure_only: bool,
+    ) -> np.ndarray | None:
+        """``_aim``'s choice on the grid ``axes`` of ``columns`` (alpha, t_p, alpha_f);
+        None where none is sure and ``sure_only``."""
         tilt, time, final = (g.ravel() for g in np.meshgrid(*axes, indexing="ij"))
         keep = final >= tilt
         tilt, time, final = tilt[keep], time[keep], final[keep]
@@ -518,12 +550,22 @@ class SVMSearch:
         if sure.any():
             over = np.maximum(float(state[0]) / time - self.typical_ml_s_, 0.0)
             least = sure & (over <= over[sure].min() + 1e-9)
-            best = int(np.argmin(np.where(least, doubt, np.inf)))
-        elif fits.any():
-            best = int(np.argmin(np.where(fits, doubt, np.inf)))
-        else:
-            best = int(np.argmin(duration))
-        return states[best]
+            return states[int(np.argmin(np.where(least, doubt, np.inf)))]
+        if sure_only:
+            return None
+        if fits.any():
+            band = self._band_chance(mean, std, target_ml)
+            return states[int(np.argmax(np.where(fits, band, -1.0)))]
+        return states[int(np.argmin(duration))]
+
+    def _band_chance(self, mean: np.ndarray, std: np.ndarray, target_ml: float) -> np.ndarray:
+        """The chance that a volume predicted as ``mean`` +- ``std`` [ml] (normal) lands
+        within ``BAND_ML`` of ``target_ml``."""
+        from scipy.stats import norm
+
+        sd = np.maximum(std, 1e-9)
+        high, low = (target_ml + self.BAND_ML - mean) / sd, (target_ml - self.BAND_ML - mean) / sd
+        return norm.cdf(high) - norm.cdf(low)
 
     def refine(self, state: Sequence[float], penalty_ml: float) -> np.ndarray:
         """Algorithm 2: the next try's parameters after a failed ``state`` (context and

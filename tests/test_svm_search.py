@@ -145,7 +145,8 @@ def test_the_volume_model_learns_a_known_flow_and_knows_where_it_is_unsure():
 def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
     """On data/turntable.csv: the pour aimed at p by the volume model, no faster than the
     demonstrators' typical rate where the window leaves time, inside the window where it
-    leaves little; after a measured over-pour the next try pours less."""
+    leaves little, past the demonstrated final tilts where they cannot reach p; after a
+    measured over-pour the next try pours less."""
     rows = read_rows(turntable_table())
     search = SVMSearch().fit(rows, CONTEXT, PARAMETERS)
     assert search.volume_.count_ == sum(not r["cut_short"] for r in rows)
@@ -172,5 +173,17 @@ def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
     assert search.volume_.predict(np.array([*context, *less])) < 160.0 - 20.0
     cut = search.recover_volume(state, 50.0, True)  # a cut pour: aimed at p again
     aimed(context, cut, 160.0)
+    # 243 ml from 426 ml in 2.8 s: no demonstrated final tilt reaches it in the window, so
+    # the pour tilts further on, where its chance to land in the band is best
+    far = [242.9, 0.4, 426.0]
+    beyond = search.plan_volume(far, 2.8)
+    top = search.states_[:, len(CONTEXT) + f].max()
+    assert top < beyond[f] <= top + SVMSearch.BEYOND_RAD
+    assert beyond[a] / beyond[w] + beyond[t] <= 2.8 - SVMSearch.MARGIN_S + 1e-9
+    within = np.array([*far, *beyond])
+    within[len(CONTEXT) + f] = top
+    probes = (within, np.array([*far, *beyond]))
+    chance = [search._band_chance(*search.volume_.predict_std(x), 242.9) for x in probes]
+    assert chance[1] > chance[0] + 0.2
     with pytest.raises(ValueError, match="rows for a search fitted on"):
         search.fit_volume(rows[:10])
