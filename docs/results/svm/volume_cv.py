@@ -2,8 +2,8 @@
 cross-validation over the turntable demonstrations the window did not cut short, grouped by
 task (a task's pours are held out together, so that a retry never sits beside its first
 try), with the model ``SVMSearch`` fits (the state without p). Beside it, the same pours'
-spill by their rate (volume out / t_p), the reason ``SVMSearch.plan_volume`` pours no
-faster than the fastest successful demonstration.
+spill by their rate (volume out / t_p), the reason ``SVMSearch.plan_volume`` prefers pours
+no faster than the successful demonstrations' median rate (``typical_success_ml_s``).
 
     python docs/results/svm/volume_cv.py docs/results/svm/volume-cv.json
 """
@@ -69,6 +69,7 @@ def main() -> None:
         "share_within_7_5_ml": round(float(np.mean(error <= 7.5)), 3),
         "share_within_15_ml": round(float(np.mean(error <= 15.0)), 3),
         "fastest_success_ml_s": round(float(rate[success].max()), 1),
+        "typical_success_ml_s": round(float(np.median(rate[success])), 1),
         "spill_by_rate": by_rate,
     }
     with open(args.out, "w", encoding="utf-8") as f:
