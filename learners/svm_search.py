@@ -517,26 +517,9 @@ class SVMSearch:
             np.linspace(self.states_[:, j].min(), self.states_[:, j].max(), n)
             for j, n in zip(columns, self.GRID, strict=True)
         ]
-        best = self._choose(state, target_ml, time_left_s, columns, axes, sure_only=True)
-        if best is None:
-            final = axes[2]
-            step = final[1] - final[0]
-            beyond = final[-1] + step * np.arange(1, int(self.BEYOND_RAD / step) + 1)
-            axes[2] = np.concatenate([final, beyond])
-            best = self._choose(state, target_ml, time_left_s, columns, axes, sure_only=False)
-        return best
-
-    def _choose(
-        self,
-        state: np.ndarray,
-        target_ml: float,
-        time_left_s: float,
-        columns: list[int],
-        axes: list[np.ndarray],
-        sure_only: bool,
-    ) -> np.ndarray | None:
-        """``_aim``'s choice on the grid ``axes`` of ``columns`` (alpha, t_p, alpha_f);
-        None where none is sure and ``sure_only``."""
+        top, step = axes[2][-1], axes[2][1] - axes[2][0]
+        beyond = top + step * np.arange(1, int(self.BEYOND_RAD / step) + 1)
+        axes[2] = np.concatenate([axes[2], beyond])
         tilt, time, final = (g.ravel() for g in np.meshgrid(*axes, indexing="ij"))
         keep = final >= tilt
         tilt, time, final = tilt[keep], time[keep], final[keep]
@@ -547,12 +530,12 @@ class SVMSearch:
         duration = tilt / state[self.columns_.index(self.tilt_rate_column_)] + time
         fits = duration <= time_left_s - self.MARGIN_S
         sure = fits & (doubt <= self.TOLERANCE_ML)
+        demonstrated = sure & (final <= top + 1e-12)  # the final tilts go beyond only if need be
         if sure.any():
+            sure = demonstrated if demonstrated.any() else sure
             over = np.maximum(float(state[0]) / time - self.typical_ml_s_, 0.0)
             least = sure & (over <= over[sure].min() + 1e-9)
             return states[int(np.argmin(np.where(least, doubt, np.inf)))]
-        if sure_only:
-            return None
         if fits.any():
             band = self._band_chance(mean, std, target_ml)
             return states[int(np.argmax(np.where(fits, band, -1.0)))]
