@@ -331,15 +331,21 @@ class VolumeModel:
 
     def predict(self, states: np.ndarray) -> np.ndarray:
         """The volume out of the cup [ml] for (..., D) states."""
-        return self.predict_std(states)[0]
+        z, shape = self._inputs(states)
+        return self.gp_.predict(z).reshape(shape)
 
     def predict_std(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The volume out of the cup [ml] for (..., D) states and its standard deviation
         [ml] (large where the demonstrations are far)."""
+        z, shape = self._inputs(states)
+        mean, std = self.gp_.predict(z, return_std=True)
+        return mean.reshape(shape), std.reshape(shape)
+
+    def _inputs(self, states: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
+        """The model's standardised (N, columns) inputs for (..., D) states, and (...)."""
         x = np.asarray(states, dtype=float)
         z = (x[..., self.columns] - self.mean_) / self.scale_
-        mean, std = self.gp_.predict(z.reshape(-1, len(self.columns)), return_std=True)
-        return mean.reshape(x.shape[:-1]), std.reshape(x.shape[:-1])
+        return z.reshape(-1, len(self.columns)), x.shape[:-1]
 
 
 class SVMSearch:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -96,6 +96,11 @@ class TurntableTask:
     def context(self) -> list[float]:
         """(p, v, f) as the first columns of a state."""
         return [self.p_ml, self.v_rad_s, self.f_ml]
+
+    def attempt(self, k: int) -> TurntableTask:
+        """The task's try ``k`` (0 the first): the same task in a fresh scene (the cup
+        refilled, its own seed)."""
+        return replace(self, seed=self.seed * 10 + k)
 
 
 class ReachWindow:

@@ -103,7 +103,7 @@ def run_demo_task(spec: DemoTask) -> dict[str, Any]:
     rows: list[dict[str, Any]] = []
     for attempt in range(ATTEMPTS):
         profile = TiltProfile.of(choice.values())
-        tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + attempt)
+        tried = task.attempt(attempt)
         outcome = run_turntable_pour(frame, tried, profile)
         row: dict[str, Any] = {
             "name": f"{spec.name}_a{attempt + 1}",

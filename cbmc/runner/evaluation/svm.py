@@ -180,7 +180,7 @@ def profile_tries(spec: TrialSpec, planner: Any, frame: Any) -> list[dict[str, A
     tries: list[dict[str, Any]] = []
     for k in range(spec.tries if spec.learner in SEARCHES else 1):
         profile = TiltProfile.of(params)
-        tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + k)
+        tried = task.attempt(k)
         outcome = run_turntable_pour(frame, tried, profile)
         sensed = outcome.sensed_penalty_ml(task.p_ml)
         tries.append({**profile.to_dict(), **outcome.to_dict(), "sensed_penalty_ml": sensed})
@@ -232,7 +232,7 @@ def volume_tries(planner: Any, frame: Any, task: TurntableTask, tries: int) -> l
         return profile
 
     for k in range(tries):
-        tried = TurntableTask(task.p_ml, task.v_rad_s, task.fill, task.seed * 10 + k)
+        tried = task.attempt(k)
         outcome = run_turntable_pour(frame, tried, None, plan=plan)
         if len(chosen) != k + 1:
             raise RuntimeError(f"{tried}: the pour phase never began, so nothing was planned")
