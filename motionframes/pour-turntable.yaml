@@ -6,7 +6,9 @@
 #
 # Every relative position is to the maker's top centre, posed anew every cycle, and the
 # phases' convergence reads the cup's velocity relative to the maker (still over a moving
-# target: cbmc.runner.loop). Three phases: carry the cup upright to where the pour begins,
+# target: cbmc.runner.loop). Three phases: carry the cup upright to where the pour begins
+# (quickly: gain 6 and a 0.2 s still wait, since every second of the carry is taken from the
+# pour's window; at 0.4 rad/s it ends 1.69 s after the start, 2.44 s with gain 3 and 0.5 s),
 # pour (the tilt rows, the lip rows, the rotational velocity limits and the wait streamed;
 # their `initial` values hold the cup upright and end the phase at once, so without a
 # learner nothing is poured; the event `out-of-reach`, fired when the maker leaves the arm's
@@ -42,29 +44,29 @@ phases:
       - name: cup-bottom-behind-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: x}
         bounds: {learn: [-0.07, -0.05]}
-        gain: 3.0
+        gain: 6.0
       - name: cup-bottom-left-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: y}
         bounds: {learn: [-0.01, 0.01]}
-        gain: 3.0
+        gain: 6.0
       - name: cup-bottom-above-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: z}
         bounds: {learn: [0.10, 0.12]}
-        gain: 3.0
+        gain: 6.0
       - name: cup-top-behind-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}
         bounds: {learn: [-0.005, 0.005]}
-        gain: 3.0
+        gain: 6.0
       - name: cup-top-left-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: y}
         bounds: {learn: [-0.005, 0.005]}
-        gain: 3.0
+        gain: 6.0
       - name: cup-top-above-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: z}
         bounds: {learn: [0.05, 0.35]}
-        gain: 3.0
+        gain: 6.0
     end:
-      converged: {wait: {learn: 0.5}, delta-v: 0.005, delta-omega: 0.1}
+      converged: {wait: {learn: 0.2}, delta-v: 0.005, delta-omega: 0.1}
       timeout: 15.0
   - name: pour
     description: "The pour: tilt to alpha at omega, pour for t_p tilting on to alpha_f, tilt back upright (streamed by the tilt profile); ended early when the maker leaves the reach (event out-of-reach)."

@@ -351,6 +351,7 @@ def test_a_pour_planned_when_it_begins_ends_its_tilt_inside_the_window():
     outcome = run_turntable_pour(frame, task, None, plan=plan)
     assert len(left) == 1
     assert left[0] == pytest.approx(task.window_s - outcome.pour_start_s, abs=0.02)
+    assert outcome.pour_start_s < 2.0  # the frame's quick carry leaves most of the window
     assert not outcome.cut_short and outcome.finished and outcome.poured_ml > 20.0
 
 
