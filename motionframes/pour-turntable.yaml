@@ -9,10 +9,13 @@
 # target: cbmc.runner.loop). Three phases: carry the cup upright to where the pour begins
 # (quickly: gain 6 and a 0.2 s still wait, since every second of the carry is taken from the
 # pour's window; at 0.4 rad/s it ends 1.69 s after the start, 2.44 s with gain 3 and 0.5 s),
-# pour (the tilt rows, the lip rows, the rotational velocity limits and the wait streamed;
-# their `initial` values hold the cup upright and end the phase at once, so without a
-# learner nothing is poured; the event `out-of-reach`, fired when the maker leaves the arm's
-# sector of the table, ends it early), back off upright. World axes as in pour.yaml: x
+# low over the maker (the cup's bottom 8-10 cm above its top, was 10-12: a stream that falls
+# less spreads less, and a large pour's edge stays on the maker; at a tilt of 88 degrees the
+# lip of paper 002's cup, 5 cm in radius, is still 3 cm above it), pour (the tilt rows, the
+# lip rows, the rotational velocity limits and the wait streamed; their `initial` values hold
+# the cup upright and end the phase at once, so without a learner nothing is poured; the
+# event `out-of-reach`, fired when the maker leaves the arm's sector of the table, ends it
+# early), back off upright. World axes as in pour.yaml: x
 # "behind", y "left", z "above". Reference: docs/motion-frames.md, docs/learners.md
 # ("SVM search").
 
@@ -34,7 +37,7 @@ objects:
 
 phases:
   - name: move-over-maker
-    description: "Carry the cup, upright, to where the pour begins: its bottom 5-7 cm behind the maker's centre, 10-12 cm above its top, still relative to the turning maker."
+    description: "Carry the cup, upright, to where the pour begins: its bottom 5-7 cm behind the maker's centre, 8-10 cm above its top, still relative to the turning maker."
     velocity-limits:
       min-trans-velocity: {learn: -0.3}
       max-trans-velocity: {learn: 0.3}
@@ -51,7 +54,7 @@ phases:
         gain: 6.0
       - name: cup-bottom-above-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: z}
-        bounds: {learn: [0.10, 0.12]}
+        bounds: {learn: [0.08, 0.10]}
         gain: 6.0
       - name: cup-top-behind-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}
@@ -86,7 +89,7 @@ phases:
         gain: 3.0
       - name: cup-bottom-above-maker
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: pancakemaker.top-center, axis: z}
-        bounds: {learn: [0.10, 0.12]}
+        bounds: {learn: [0.08, 0.10]}
         gain: 3.0
       - name: cup-top-behind-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}
