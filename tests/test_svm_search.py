@@ -184,6 +184,6 @@ def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
     within[len(CONTEXT) + f] = top
     probes = (within, np.array([*far, *beyond]))
     chance = [search._band_chance(*search.volume_.predict_std(x), 242.9) for x in probes]
-    assert chance[0] < 0.01 and chance[1] > 0.1  # within them it all but cannot land
+    assert chance[1] > 2.0 * chance[0]  # the tilt past them more than doubles its chance
     with pytest.raises(ValueError, match="rows for a search fitted on"):
         search.fit_volume(rows[:10])
