@@ -31,14 +31,14 @@ together on the turntable's demonstrations (``data/turntable.csv``, rows as
   pour moved. A Gaussian process (scikit-learn, RBF kernel with a length scale per column
   plus white noise, standardised inputs) regresses the volume out of the cup [ml] on the
   state without p, from every demonstration the turntable's window did not cut short,
-  successes and failures alike. ``SVMSearch.plan_volume`` keeps Algorithm 1's omega and
-  chooses alpha, t_p and alpha_f on a grid (``SVMSearch._aim``): of the pours that end
+  successes and failures alike. ``SVMSearch.plan_volume`` starts from Algorithm 1's omega
+  and chooses alpha, t_p and alpha_f on a grid (``SVMSearch._aim``): of the pours that end
   their tilt before the window closes and whose prediction lands within ``TOLERANCE_ML``
   of p with two standard deviations to spare, the one that pours no faster than the
   demonstrators' typical rate (the demonstrations' spill grows with the rate), then the
-  surest (where none is that sure: the best chance to land in the band, the final tilt
-  allowed past the demonstrated ones); ``recover_volume`` the next try's after a miss
-  (the model shifted by the miss the robot measured). Both take the time the window
+  surest (where none is that sure: the final tilt allowed past the demonstrated ones, then
+  omega weighed too, then the best chance to land in the band); ``recover_volume`` the
+  next try's after a miss (the model shifted by the miss the robot measured). Both take the time the window
   leaves when the pour begins, which the robot knows only then
   (``cbmc.runner.turntable.run_turntable_pour``'s ``plan``).
 """
@@ -371,6 +371,9 @@ class SVMSearch:
     GRID = (16, 41, 16)
     """How many tilts, pour times and final tilts ``_aim`` weighs, over their demonstrated
     ranges."""
+    OMEGA_LEVELS = 6
+    """How many tilt speeds ``_aim`` weighs, over their demonstrated range, where none is
+    sure at Algorithm 1's."""
 
     def __init__(self, levels: int = 10, seed: int = 0) -> None:
         self.levels, self.seed = levels, seed
@@ -513,10 +516,38 @@ class SVMSearch:
         above the typical rate (p / t_p against ``typical_ml_s_``), then the surest. If none
         is that sure, the final tilts go on up to ``BEYOND_RAD`` past the demonstrated ones
         (the model's doubt grows there) and the choice is made again; if still none is
-        sure, the pour that fits the window with the best chance to land within
-        ``BAND_ML`` of the target (the prediction taken as normal); if none fits, the
-        shortest."""
+        sure, omega too is weighed over its demonstrated range (``OMEGA_LEVELS``: a faster
+        tilt leaves more of the window to pour in) and the same two choices are made; if
+        none is sure then, the pour that fits the window with the best chance to land
+        within ``BAND_ML`` of the target (the prediction taken as normal); if none fits,
+        the shortest."""
         self._need_volume_model()
+        held = float(state[self.columns_.index(self.tilt_rate_column_)])
+        column = self.states_[:, self.columns_.index(self.tilt_rate_column_)]
+        free = np.union1d(np.linspace(column.min(), column.max(), self.OMEGA_LEVELS), [held])
+        for omegas in (np.array([held]), free):
+            states, mean, std, duration, beyond = self._candidates(state, omegas)
+            doubt = np.abs(mean - target_ml) + 2.0 * std
+            fits = duration <= time_left_s - self.MARGIN_S
+            sure = fits & (doubt <= self.TOLERANCE_ML)
+            if sure.any():
+                within = sure & ~beyond  # the final tilts go beyond only if need be
+                sure = within if within.any() else sure
+                time = states[:, self.columns_.index(self.time_column_)]
+                over = np.maximum(float(state[0]) / time - self.typical_ml_s_, 0.0)
+                least = sure & (over <= over[sure].min() + 1e-9)
+                return states[int(np.argmin(np.where(least, doubt, np.inf)))]
+        if fits.any():
+            band = self._band_chance(mean, std, target_ml)
+            return states[int(np.argmax(np.where(fits, band, -1.0)))]
+        return states[int(np.argmin(duration))]
+
+    def _candidates(
+        self, state: np.ndarray, omegas: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The pours ``_aim`` weighs for ``state`` at each of ``omegas`` [rad/s]: their
+        states, the model's mean and SD [ml], how long the tilt and the pour take [s], and
+        which final tilts lie past the demonstrated ones."""
         names = (self.tilt_column_, self.time_column_, self.final_tilt_column_)
         columns = [self.columns_.index(n) for n in names]
         axes = [
@@ -526,26 +557,15 @@ class SVMSearch:
         top, step = axes[2][-1], axes[2][1] - axes[2][0]
         beyond = top + step * np.arange(1, int(self.BEYOND_RAD / step) + 1)
         axes[2] = np.concatenate([axes[2], beyond])
-        tilt, time, final = (g.ravel() for g in np.meshgrid(*axes, indexing="ij"))
+        tilt, time, final, omega = (g.ravel() for g in np.meshgrid(*axes, omegas, indexing="ij"))
         keep = final >= tilt
-        tilt, time, final = tilt[keep], time[keep], final[keep]
+        tilt, time, final, omega = tilt[keep], time[keep], final[keep], omega[keep]
         states = np.tile(state, (len(tilt), 1))
-        states[:, columns[0]], states[:, columns[1]], states[:, columns[2]] = tilt, time, final
+        for j, values in zip(columns, (tilt, time, final), strict=True):
+            states[:, j] = values
+        states[:, self.columns_.index(self.tilt_rate_column_)] = omega
         mean, std = self.volume_.predict_std(states)
-        doubt = np.abs(mean - target_ml) + 2.0 * std
-        duration = tilt / state[self.columns_.index(self.tilt_rate_column_)] + time
-        fits = duration <= time_left_s - self.MARGIN_S
-        sure = fits & (doubt <= self.TOLERANCE_ML)
-        demonstrated = sure & (final <= top + 1e-12)  # the final tilts go beyond only if need be
-        if sure.any():
-            sure = demonstrated if demonstrated.any() else sure
-            over = np.maximum(float(state[0]) / time - self.typical_ml_s_, 0.0)
-            least = sure & (over <= over[sure].min() + 1e-9)
-            return states[int(np.argmin(np.where(least, doubt, np.inf)))]
-        if fits.any():
-            band = self._band_chance(mean, std, target_ml)
-            return states[int(np.argmax(np.where(fits, band, -1.0)))]
-        return states[int(np.argmin(duration))]
+        return states, mean, std, tilt / omega + time, final > top + 1e-12
 
     def _band_chance(self, mean: np.ndarray, std: np.ndarray, target_ml: float) -> np.ndarray:
         """The chance that a volume predicted as ``mean`` +- ``std`` [ml] (normal) lands

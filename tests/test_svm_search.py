@@ -145,7 +145,7 @@ def test_the_volume_model_learns_a_known_flow_and_knows_where_it_is_unsure():
 def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
     """On data/turntable.csv: the pour aimed at p by the volume model, no faster than the
     demonstrators' typical rate where the window leaves time, inside the window where it
-    leaves little, past the demonstrated final tilts where they cannot reach p; after a
+    leaves little, at a faster tilt where Algorithm 1's cannot reach p in it; after a
     measured over-pour the next try pours less."""
     rows = read_rows(turntable_table())
     search = SVMSearch().fit(rows, CONTEXT, PARAMETERS)
@@ -173,17 +173,27 @@ def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
     assert search.volume_.predict(np.array([*context, *less])) < 160.0 - 20.0
     cut = search.recover_volume(state, 50.0, True)  # a cut pour: aimed at p again
     aimed(context, cut, 160.0)
-    # 243 ml from 426 ml in 2.8 s: no demonstrated final tilt reaches it in the window, so
-    # the pour tilts further on, where its chance to land in the band is best
+    # 243 ml from 426 ml on a fast table: at Algorithm 1's omega no pour that fits 3.5 s
+    # is sure (the tilt alone takes long), so the tilt speed is weighed too
     far = [242.9, 0.4, 426.0]
-    beyond = search.plan_volume(far, 2.8)
-    top = search.states_[:, len(CONTEXT) + f].max()
-    assert top < beyond[f] <= top + SVMSearch.BEYOND_RAD
-    assert beyond[a] / beyond[w] + beyond[t] <= 2.8 - SVMSearch.MARGIN_S + 1e-9
-    within = np.array([*far, *beyond])
-    within[len(CONTEXT) + f] = top
-    probes = (within, np.array([*far, *beyond]))
-    chance = [search._band_chance(*search.volume_.predict_std(x), 242.9) for x in probes]
-    assert chance[1] > 2.0 * chance[0]  # the tilt past them more than doubles its chance
+    held = search.plan(far)[w]
+    start = np.array([*far, *search.plan(far)])
+
+    def held_pours(left_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        _, mean, std, duration, _ = search._candidates(start, np.array([held]))
+        return mean, std, duration <= left_s - SVMSearch.MARGIN_S
+
+    mean, std, fits = held_pours(3.5)
+    assert not (fits & (np.abs(mean - 242.9) + 2 * std <= SVMSearch.TOLERANCE_ML)).any()
+    faster = search.plan_volume(far, 3.5)
+    assert faster[w] > held
+    assert faster[a] / faster[w] + faster[t] <= 3.5 - SVMSearch.MARGIN_S + 1e-9
+    mean_f, std_f = search.volume_.predict_std(np.array([*far, *faster]))
+    assert abs(mean_f - 242.9) + 2 * std_f <= SVMSearch.TOLERANCE_ML
+    # in 2.8 s none is sure: the best chance to land in the band, above any at omega held
+    best = search.plan_volume(far, 2.8)
+    mean, std, fits = held_pours(2.8)
+    chance = search._band_chance(*search.volume_.predict_std(np.array([*far, *best])), 242.9)
+    assert chance >= search._band_chance(mean, std, 242.9)[fits].max()
     with pytest.raises(ValueError, match="rows for a search fitted on"):
         search.fit_volume(rows[:10])
