@@ -38,8 +38,8 @@ together on the turntable's demonstrations (``data/turntable.csv``, rows as
   demonstrators' typical rate (the demonstrations' spill grows with the rate), then the
   surest (where none is that sure: the final tilt allowed past the demonstrated ones, then
   omega weighed too, then the best chance to land in the band); ``recover_volume`` the
-  next try's after a miss (the model shifted by the miss the robot measured). Both take the time the window
-  leaves when the pour begins, which the robot knows only then
+  next try's after a miss (the model shifted by the miss the robot measured). Both take
+  the time the window leaves when the pour begins, which the robot knows only then
   (``cbmc.runner.turntable.run_turntable_pour``'s ``plan``).
 """
 

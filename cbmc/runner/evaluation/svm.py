@@ -24,7 +24,8 @@ drawn as the demonstrations drew them (``cbmc.runner.turntable_demos``), on anot
 - ``svm-volume`` (ours, beyond the paper): the failures used for what else they hold, how
   much each pour moved, and each pour chosen when it begins, from the time the window
   leaves then (``volume_tries``). ``SVMSearch.plan_volume``: Algorithm 1's omega (a faster
-  one where that cannot reach p in the window), and alpha, t_p, alpha_f aimed at p by a Gaussian-process model of the volume out of the cup
+  one where that cannot reach p in the window), and alpha, t_p, alpha_f aimed at p by a
+  Gaussian-process model of the volume out of the cup
   (``cbmc.learners.svm_search.VolumeModel``, fitted on every demonstration the window did
   not cut short), inside the window, no faster than the demonstrators' typical rate where
   that can reach p; after a miss ``recover_volume``: the model shifted by the miss the
