@@ -481,9 +481,9 @@ class SVMSearch:
         )
 
     def plan_volume(self, context: Sequence[float], time_left_s: float = math.inf) -> np.ndarray:
-        """Ours: Algorithm 1's omega for ``context`` (its first entry p [ml]), alpha, t_p and
-        alpha_f chosen by the volume model (``_aim``) for a pour that begins ``time_left_s``
-        before the window closes."""
+        """Ours: Algorithm 1's omega for ``context`` (its first entry p [ml]; a faster one
+        where that cannot reach p in time), alpha, t_p and alpha_f chosen by the volume
+        model (``_aim``) for a pour that begins ``time_left_s`` before the window closes."""
         state = np.array([*context, *self.plan(context)], dtype=float)
         return self._aim(state, float(context[0]), time_left_s)[len(self.context_) :]
 
