@@ -37,7 +37,8 @@ together on the turntable's demonstrations (``data/turntable.csv``, rows as
   of p with two standard deviations to spare, the one that pours no faster than the
   demonstrators' typical rate (the demonstrations' spill grows with the rate), then the
   surest (where none is that sure: the final tilt allowed past the demonstrated ones, then
-  omega weighed too, then the best chance to land in the band); ``recover_volume`` the
+  omega weighed too, as it is where the sure pours are all faster than typical; then the
+  best chance to land in the band); ``recover_volume`` the
   next try's after a miss (the model shifted by the miss the robot measured). Both take
   the time the window leaves when the pour begins, which the robot knows only then
   (``cbmc.runner.turntable.run_turntable_pour``'s ``plan``).
@@ -515,16 +516,18 @@ class SVMSearch:
         ``TOLERANCE_ML`` of ``target_ml`` with two standard deviations to spare, the least
         above the typical rate (p / t_p against ``typical_ml_s_``), then the surest. If none
         is that sure, the final tilts go on up to ``BEYOND_RAD`` past the demonstrated ones
-        (the model's doubt grows there) and the choice is made again; if still none is
-        sure, omega too is weighed over its demonstrated range (``OMEGA_LEVELS``: a faster
-        tilt leaves more of the window to pour in) and the same two choices are made; if
-        none is sure then, the pour that fits the window with the best chance to land
-        within ``BAND_ML`` of the target (the prediction taken as normal); if none fits,
-        the shortest."""
+        (the model's doubt grows there) and the choice is made again. If still none is
+        sure, or the surest pours only faster than the typical rate, omega too is weighed
+        over its demonstrated range (``OMEGA_LEVELS``: a faster tilt leaves more of the
+        window to pour in) and the same two choices are made; the one that pours least
+        above the typical rate is kept (omega held on a tie). If none is sure then, the
+        pour that fits the window with the best chance to land within ``BAND_ML`` of the
+        target (the prediction taken as normal); if none fits, the shortest."""
         self._need_volume_model()
         held = float(state[self.columns_.index(self.tilt_rate_column_)])
         column = self.states_[:, self.columns_.index(self.tilt_rate_column_)]
         free = np.union1d(np.linspace(column.min(), column.max(), self.OMEGA_LEVELS), [held])
+        chosen: tuple[float, np.ndarray] | None = None  # (rate above typical, state)
         for omegas in (np.array([held]), free):
             states, mean, std, duration, beyond = self._candidates(state, omegas)
             doubt = np.abs(mean - target_ml) + 2.0 * std
@@ -536,7 +539,13 @@ class SVMSearch:
                 time = states[:, self.columns_.index(self.time_column_)]
                 over = np.maximum(float(state[0]) / time - self.typical_ml_s_, 0.0)
                 least = sure & (over <= over[sure].min() + 1e-9)
-                return states[int(np.argmin(np.where(least, doubt, np.inf)))]
+                best = states[int(np.argmin(np.where(least, doubt, np.inf)))]
+                if chosen is None or over[sure].min() < chosen[0] - 1e-9:
+                    chosen = (float(over[sure].min()), best)
+                if chosen[0] <= 1e-9:  # no faster than typical: omega need not be weighed
+                    return chosen[1]
+        if chosen is not None:
+            return chosen[1]
         if fits.any():
             band = self._band_chance(mean, std, target_ml)
             return states[int(np.argmax(np.where(fits, band, -1.0)))]

@@ -145,18 +145,22 @@ def test_the_volume_model_learns_a_known_flow_and_knows_where_it_is_unsure():
 def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
     """On data/turntable.csv: the pour aimed at p by the volume model, no faster than the
     demonstrators' typical rate where the window leaves time, inside the window where it
-    leaves little, at a faster tilt where Algorithm 1's cannot reach p in it; after a
+    leaves little, at a faster tilt where Algorithm 1's cannot reach p in it or only by
+    pouring faster than typical; after a
     measured over-pour the next try pours less."""
     rows = read_rows(turntable_table())
     search = SVMSearch().fit(rows, CONTEXT, PARAMETERS)
     assert search.volume_.count_ == sum(not r["cut_short"] for r in rows)
     a, w, t, f = (PARAMETERS.index(n) for n in PARAMETERS)
 
-    def aimed(context: list[float], params: np.ndarray, target_ml: float) -> None:
+    def aimed(
+        context: list[float], params: np.ndarray, target_ml: float, held: bool = True
+    ) -> None:
         state = np.array([*context, *params])
         assert abs(search.volume_.predict(state) - target_ml) <= SVMSearch.TOLERANCE_ML
         assert params[f] >= params[a]
-        assert params[w] == pytest.approx(search.plan(context)[w])  # omega: Algorithm 1's
+        if held:
+            assert params[w] == pytest.approx(search.plan(context)[w])  # Algorithm 1's omega
 
     context = [160.0, 0.2, 560.0]  # p, table speed, f: inside the demonstrations
     params = search.plan_volume(context)
@@ -164,7 +168,7 @@ def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
     assert 160.0 / params[t] <= search.typical_ml_s_ + 1e-6
     tight = search.plan_volume(context, 3.0)  # 3 s from the pour's start to the window's end
     assert tight[a] / tight[w] + tight[t] <= 3.0 - SVMSearch.MARGIN_S + 1e-9
-    aimed(context, tight, 160.0)
+    aimed(context, tight, 160.0, held=False)  # a faster tilt where it pours slower
     none = search.plan_volume(context, 0.1)  # no pour fits: the shortest there is
     assert none[t] == pytest.approx(search.states_[:, len(CONTEXT) + t].min())
     state = np.array([*context, *params])
@@ -190,6 +194,21 @@ def test_the_volume_search_aims_the_shipped_demonstrations_at_p():
     assert faster[a] / faster[w] + faster[t] <= 3.5 - SVMSearch.MARGIN_S + 1e-9
     mean_f, std_f = search.volume_.predict_std(np.array([*far, *faster]))
     assert abs(mean_f - 242.9) + 2 * std_f <= SVMSearch.TOLERANCE_ML
+    # 243 ml from 496 ml with 3.54 s left: pours at Algorithm 1's omega are sure, but only
+    # faster than typical (the tilt takes long), so a faster tilt is weighed and pours slower
+    near = [242.6, 0.4, 495.8]
+    start = np.array([*near, *search.plan(near)])
+    states, mean, std, duration, _ = search._candidates(start, start[[len(CONTEXT) + w]])
+    sure = (duration <= 3.54 - SVMSearch.MARGIN_S) & (
+        np.abs(mean - 242.6) + 2 * std <= SVMSearch.TOLERANCE_ML
+    )
+    slowest = 242.6 / states[sure, len(CONTEXT) + t].max()
+    assert sure.any() and slowest > search.typical_ml_s_
+    calmer = search.plan_volume(near, 3.54)
+    assert calmer[w] > start[len(CONTEXT) + w] and 242.6 / calmer[t] < slowest
+    assert calmer[a] / calmer[w] + calmer[t] <= 3.54 - SVMSearch.MARGIN_S + 1e-9
+    mean_c, std_c = search.volume_.predict_std(np.array([*near, *calmer]))
+    assert abs(mean_c - 242.6) + 2 * std_c <= SVMSearch.TOLERANCE_ML
     # in 2.8 s none is sure: the best chance to land in the band, above any at omega held
     best = search.plan_volume(far, 2.8)
     mean, std, fits = held_pours(2.8)
