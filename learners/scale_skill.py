@@ -12,7 +12,9 @@ pour's end: done once the commanded tilt has passed ``pour_tilt_rad`` and come b
 rule's tilt back counts once the commanded tilt has come back below that share of its
 largest: the skill then brings the cup upright itself at ``RETURN_RAD_S`` (a learned rule
 whose tilt back stops short of upright, beyond where its demonstrations ended, would
-otherwise hold the cup tilted, its pour over, until the phase times out). A subclass gives
+otherwise hold the cup tilted, its pour over, until the phase times out). With ``pour_low``
+the cup's bottom height is streamed too, the lip held just over the rim (``SHAPE``). A
+subclass gives
 the rule, ``command(tilt_rad, volume_ml) -> omega`` [rad/s], and ``begin_pour()`` to reset
 its state.
 A broken sample (NaN) holds the last values. A skill that pours by time and tilt alone
@@ -29,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from cbmc.learners.base import Sensors, StreamedValue, sensor
+from cbmc.learners.lip_height import LipHeight
 from cbmc.learners.tilt_stream import TiltStream
 
 RETURN_RAD_S = -1.0
@@ -46,6 +49,12 @@ CONTEXT = (
 """What a skill is told before an episode (``cbmc.runner.drinks.learner_context`` and the
 goal): the container's height [m], lip radius [m], curvature 2 / d [1/m], the volume in it
 and the volume wanted [ml], the liquid's density [kg/m^3]."""
+
+SHAPE = ("outer_radius_m", "shoulder_m")
+"""What a skill may also be told of the container [m] (``cbmc.runner.drinks.learner_context``
+gives both): a skill with ``pour_low``, told them, in a frame that streams the pour's
+height row, holds the cup as low as ``cbmc.learners.lip_height.LipHeight`` lets it (else
+the frame's height holds)."""
 
 
 class ScaleTiltSkill:
@@ -65,6 +74,7 @@ class ScaleTiltSkill:
         done_tilt_rad: float = math.radians(3.0),
         target: str = "glass",
         finish_share: float | None = None,
+        pour_low: bool = False,
     ) -> None:
         self.channel, self.rate_hz, self.target = channel, rate_hz, target
         self.tolerance_m, self.rate_margin_rad_s, self.lip_short_m = (
@@ -75,7 +85,7 @@ class ScaleTiltSkill:
         self.pour_tilt_rad, self.done_tilt_rad = pour_tilt_rad, done_tilt_rad
         if finish_share is not None and not 0.0 < finish_share < 1.0:
             raise ValueError(f"finish_share must lie in (0, 1), not {finish_share}")
-        self.finish_share = finish_share
+        self.finish_share, self.pour_low = finish_share, pour_low
         self._phase: str | None = None
 
     # -- what a subclass gives -----------------------------------------------------------
@@ -97,11 +107,22 @@ class ScaleTiltSkill:
         if bad or values["density_kg_m3"] <= 0.0:
             raise ValueError(f"the context's {', '.join(bad or ['density_kg_m3'])} must be >= 0")
         self.context_ = values
+        self._shape = tuple(float(context[k]) for k in SHAPE if k in context)
+        if len(self._shape) not in (0, len(SHAPE)) or not all(
+            math.isfinite(v) and v > 0.0 for v in self._shape
+        ):
+            raise ValueError(f"the context's {' and '.join(SHAPE)} must both be > 0 if given")
         self._phase = None
 
     def begin_phase(self, name: str, streamed: Mapping[str, str]) -> None:
         """A phase begins: the pour if it streams parameters on this channel."""
         c = self.context_
+        height = None
+        if self.pour_low and self._shape:
+            outer, shoulder = self._shape
+            height = LipHeight.of(
+                c["cup_height_m"], c["lip_radius_m"], c["kappa_1_m"], outer, shoulder
+            )
         self._stream = TiltStream(
             c["cup_height_m"],
             c["lip_radius_m"],
@@ -109,6 +130,7 @@ class ScaleTiltSkill:
             self.rate_margin_rad_s,
             self.lip_short_m,
             self.target,
+            height,
         )
         self._phase = name if self._stream.begin(name, streamed, self.channel) else None
         self._tare_kg: float | None = None

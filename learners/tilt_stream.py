@@ -17,6 +17,9 @@ becomes in the QP: the commanded tilt alpha is omega integrated (0 .. ``MAX_TILT
   joint limits the arm cannot keep the axis in the x-z plane: measured on paper 002's cup,
   it leaned 15 degrees sideways, and a lip row that assumed the x-z plane spilled 26 ml
   beside the glass.)
+- the height row (``cup-bottom-above-<target>``), where the skill was given the container's
+  ``LipHeight`` (``cbmc.learners.lip_height``): the bottom as low as lets the lip pour just
+  over the rim with the wall clear of it; a frame that does not stream it keeps its height;
 - the rotational velocity limits: +-(|omega| + ``rate_margin_rad_s``);
 - the phase's wait: ``HOLD_WAIT_S`` while the pour runs (the phase cannot end by
   converging), 0.2 s once the learner says it is done, so the phase ends.
@@ -30,6 +33,7 @@ import math
 from collections.abc import Mapping
 
 from cbmc.learners.base import StreamedValue
+from cbmc.learners.lip_height import LipHeight
 
 MAX_TILT_RAD = math.radians(150.0)
 TILT_ROWS = ("cup-top-behind-bottom", "cup-top-above-bottom")
@@ -37,11 +41,14 @@ TILT_ROWS = ("cup-top-behind-bottom", "cup-top-above-bottom")
 
 def stream_rows(target: str = "glass") -> tuple[str, ...]:
     """The parameters a pouring phase over ``target`` may stream, in the order ``values``
-    gives them: the tilt rows, the lip rows, the rotational velocity limits, the wait."""
+    gives them: the tilt rows, the lip rows, the height row, the rotational velocity
+    limits, the wait."""
     lip = (f"cup-bottom-behind-{target}", f"cup-bottom-left-{target}")
-    return (*TILT_ROWS, *lip, "min-rot-velocity", "max-rot-velocity", "wait")
+    height = f"cup-bottom-above-{target}"
+    return (*TILT_ROWS, *lip, height, "min-rot-velocity", "max-rot-velocity", "wait")
 
 
+HEIGHT_ROW = 4  # the height row's place in ``stream_rows``
 HOLD_WAIT_S = 3600.0  # the wait while a pour runs: the phase cannot end by converging
 DONE_WAIT_S = 0.2  # the wait once the learner is done: the phase ends when the cup is still
 LEAN_PRIOR = (math.sin(math.radians(10.0)), 0.0)
@@ -60,11 +67,13 @@ class TiltStream:
         rate_margin_rad_s: float = 0.2,
         lip_short_m: float = 0.025,
         target: str = "glass",
+        lip_height: LipHeight | None = None,
     ) -> None:
         self.height_m, self.lip_radius_m = height_m, lip_radius_m
         self.rows = stream_rows(target)
         self.tolerance_m, self.rate_margin_rad_s = tolerance_m, rate_margin_rad_s
-        self.lip_short_m = lip_short_m
+        self.lip_short_m, self.lip_height = lip_short_m, lip_height
+        self.dt_s = 0.0
         self.keys: tuple[str | None, ...] = (None,) * len(self.rows)
         self.alpha_rad, self.omega_rad_s = 0.0, 0.0
         self.axis = [0.0, 0.0, 1.0]
@@ -77,6 +86,8 @@ class TiltStream:
         self.keys = tuple(f"{name}/{row}" if f"{name}/{row}" in mine else None for row in self.rows)
         self.alpha_rad, self.omega_rad_s, self.done = 0.0, 0.0, False
         self.axis = [0.0, 0.0, 1.0]
+        if self.lip_height is not None:
+            self.lip_height.reset()
         return bool(mine)
 
     def observe_axis(self, axis: list[float]) -> None:
@@ -86,7 +97,7 @@ class TiltStream:
 
     def advance(self, omega_rad_s: float, dt_s: float) -> float:
         """Command ``omega_rad_s`` for ``dt_s``; returns the commanded tilt alpha [rad]."""
-        self.omega_rad_s = omega_rad_s
+        self.omega_rad_s, self.dt_s = omega_rad_s, dt_s
         self.alpha_rad = min(max(self.alpha_rad + omega_rad_s * dt_s, 0.0), MAX_TILT_RAD)
         return self.alpha_rad
 
@@ -99,13 +110,20 @@ class TiltStream:
         reach = self.lip_short_m + self.lip_radius_m * min(max(az, -1.0), 1.0)
         bx, by = -reach * tx / norm - h * ax, -reach * ty / norm - h * ay
         cap = abs(self.omega_rad_s) + self.rate_margin_rad_s
-        values: tuple[StreamedValue, ...] = (
+        bz: StreamedValue | None = None
+        if self.lip_height is not None and self.keys[HEIGHT_ROW] is not None:
+            # the bottom's u along the lean: the lip's reach, then the axis's
+            z = self.lip_height.step(self.axis, -reach - h * math.hypot(ax, ay), self.dt_s)
+            bz = (z - tol, z + tol)
+        values: tuple[StreamedValue | None, ...] = (
             (h * math.sin(a) - tol, h * math.sin(a) + tol),
             (h * math.cos(a) - tol, h * math.cos(a) + tol),
             (bx - tol, bx + tol),
             (by - tol, by + tol),
+            bz,
             -cap,
             cap,
             DONE_WAIT_S if self.done else HOLD_WAIT_S,
         )
-        return {k: v for k, v in zip(self.keys, values, strict=True) if k is not None}
+        pairs = zip(self.keys, values, strict=True)
+        return {k: v for k, v in pairs if k is not None and v is not None}

@@ -4,7 +4,9 @@
 #
 # The phases are those of motionframes/pour-drinks.yaml with one drink: carry the cup upright
 # behind and above the glass, settle over it, pour (`drink-1`: the tilt rows, the lip rows,
-# the rotational velocity limits and the wait streamed on channel `tilt`; their `initial`
+# the bottom's height over the glass (a skill that holds the lip just over the rim streams
+# it: cbmc.learners.lip_height; others keep its initial 7-9 cm, the demonstrators'), the
+# rotational velocity limits and the wait streamed on channel `tilt`; their `initial`
 # values hold the cup upright and end the phase at once, so without a learner nothing is
 # poured), back off upright. World axes as in pour.yaml: x "behind", y "left", z "above".
 # Reference: docs/motion-frames.md, docs/learners.md ("Peephole LSTM").
@@ -114,7 +116,7 @@ phases:
         gain: 3.0
       - name: cup-bottom-above-glass
         measure: {kind: relative-position, point: cup.bottom-center, relative-to: glass.top-center, axis: z}
-        bounds: {learn: [0.07, 0.09]}
+        bounds: {stream: tilt, initial: [0.07, 0.09]}
         gain: 3.0
       - name: cup-top-behind-bottom
         measure: {kind: relative-position, point: cup.top-center, relative-to: cup.bottom-center, axis: x}

@@ -153,10 +153,10 @@ class Container:
         )
 
     @property
-    def grasp_height_m(self) -> float:
-        """[m] where the hand holds it, above its bottom: half its height, or half the way to
-        a bottle's shoulder (where the wall first narrows under 90 % of the widest radius
-        above it), never under ``LOWEST_GRASP_M``."""
+    def shoulder_m(self) -> float:
+        """[m] above its outer bottom, where a bottle's wall first narrows under 90 % of the
+        widest radius above it (a cup's: its height): below it the body is no wider than
+        ``outer_radius_m``, above it the wall narrows toward the lip."""
         widest = max(range(len(self.wall)), key=lambda i: self.wall[i][1])
         shoulder = self.inner_height_m
         for (z0, r0), (z1, r1) in zip(self.wall[widest:], self.wall[widest + 1 :], strict=False):
@@ -164,8 +164,13 @@ class Container:
             if r1 < limit:
                 shoulder = z0 + (z1 - z0) * (r0 - limit) / (r0 - r1)
                 break
-        body = shoulder + self.floor_m
-        return max(LOWEST_GRASP_M, min(0.5 * self.height_m, 0.5 * body))
+        return shoulder + self.floor_m
+
+    @property
+    def grasp_height_m(self) -> float:
+        """[m] where the hand holds it, above its bottom: half its height, or half the way to
+        a bottle's shoulder (``shoulder_m``), never under ``LOWEST_GRASP_M``."""
+        return max(LOWEST_GRASP_M, min(0.5 * self.height_m, 0.5 * self.shoulder_m))
 
     @property
     def grasp_offset_m(self) -> tuple[float, float]:

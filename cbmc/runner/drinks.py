@@ -106,12 +106,15 @@ def learner_context(config: SceneConfig) -> dict[str, float]:
     """What a pouring learner is told of the held container [m], the fill [ml] and the
     liquid [kg/m^3] (the robot knows what it holds): its height, lip radius, body curvature
     kappa = 2 / d (paper 000's h and kappa), the volume in it (paper 000's v_initial) and
-    the liquid's density (the scale reads kg)."""
+    the liquid's density (the scale reads kg), and for where it may be held over the glass
+    its widest outer radius and a bottle's shoulder height (``Container.shoulder_m``)."""
     cup = config.cup
     return {
         "cup_height_m": cup.height_m,
         "lip_radius_m": cup.lip_radius_m,
         "kappa_1_m": 2.0 / cup.diameter_m,
+        "outer_radius_m": cup.outer_radius_m,
+        "shoulder_m": cup.shoulder_m,
         "volume_ml": config.fill * cup.capacity_m3 * 1e6,
         "density_kg_m3": config.liquid_spec.density_kg_m3,
     }
