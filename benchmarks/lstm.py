@@ -3,7 +3,10 @@ step alone (``PeepholeCell.step``: 16 units, 6 inputs, numpy, no torch) and the 
 ``PouringLSTM.update`` the loop calls (sensors read, tilt and tared scale, the step, the
 bounds it streams: ``cbmc.learners.tilt_stream``). Weights: a file (``--weights``, e.g.
 docs/results/lstm/learners/m0.npz) or random ones; the inputs replay a tilt-and-pour
-trajectory. Prints one JSON object (median and p99 [us]).
+trajectory (the skill's finish off, so that the network is asked at every update, as
+while it pours). ``skill_update``: the update as the LSTM runs in ``pour-stream.yaml``,
+the cup's height streamed too (``cbmc.learners.lip_height``); ``skill_update_frame_height``:
+without it, the frame's height held. Prints one JSON object (median and p99 [us]).
 
     python benchmarks/lstm.py [--steps 20000] [--weights FILE]
 """
@@ -22,19 +25,9 @@ import numpy as np
 
 from cbmc.learners.lstm import PeepholeCell, load_weights, random_weights
 from cbmc.learners.lstm_skill import PouringLSTM
+from cbmc.learners.tilt_stream import stream_rows
 
-STREAMED = {
-    f"drink-1/{row}": "tilt"
-    for row in (
-        "cup-top-behind-bottom",
-        "cup-top-above-bottom",
-        "cup-bottom-behind-glass",
-        "cup-bottom-left-glass",
-        "min-rot-velocity",
-        "max-rot-velocity",
-        "wait",
-    )
-}
+STREAMED = {f"drink-1/{row}": "tilt" for row in stream_rows()}  # as pour-stream.yaml's pour
 
 
 def _timed(call: Callable[[Any], Any], inputs: list[Any], steps: int) -> np.ndarray:
@@ -70,25 +63,28 @@ def main() -> None:
     ]
     step_times = _timed(cell.step, inputs, args.steps)
 
-    skill = PouringLSTM()
-    skill.weights_ = weights
-    skill.reset(
-        {
-            "cup_height_m": 0.108,
-            "lip_radius_m": 0.05,
-            "kappa_1_m": 20.0,
-            "volume_ml": 500.0,
-            "v_desired_ml": 120.0,
-            "density_kg_m3": 1000.0,
-        }
-    )
-    skill.begin_phase("drink-1", STREAMED)
     samples = []
     for t, v in zip(tilts, volumes, strict=True):
         c, s = math.cos(t), math.sin(t)
         rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
         samples.append({"cup_rotation": rotation, "scale_kg": 0.3 + v * 1e-3})
-    update_times = _timed(skill.update, samples, args.steps)
+    cup = {  # paper 002's cup, as cbmc.runner.drinks.learner_context tells it
+        "cup_height_m": 0.108,
+        "lip_radius_m": 0.05,
+        "kappa_1_m": 20.0,
+        "volume_ml": 500.0,
+        "v_desired_ml": 120.0,
+        "density_kg_m3": 1000.0,
+        "outer_radius_m": 0.054,
+        "shoulder_m": 0.108,
+    }
+    updates = {}
+    for name, low in (("skill_update", True), ("skill_update_frame_height", False)):
+        skill = PouringLSTM(pour_low=low, finish_share=None)  # the network asked every update
+        skill.weights_ = weights
+        skill.reset(cup)
+        skill.begin_phase("drink-1", STREAMED)
+        updates[name] = _stats(_timed(skill.update, samples, args.steps))
     print(
         json.dumps(
             {
@@ -97,7 +93,7 @@ def main() -> None:
                 "hidden": weights.hidden,
                 "steps": args.steps,
                 "cell_step": _stats(step_times),
-                "skill_update": _stats(update_times),
+                **updates,  # with the low pour's height row, and with the frame's height
                 "goal_us": 20.0,
                 "python": platform.python_version(),
                 "machine": platform.machine(),

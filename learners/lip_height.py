@@ -82,27 +82,31 @@ class LipHeight:
         """The lowest bottom height [m] for the cup's ``axis`` (world, unit) with its bottom
         ``bottom_u_m`` from the glass's axis along the lean (negative: short of it)."""
         s, c = math.hypot(axis[0], axis[1]), axis[2]
-        wall = [(bottom_u_m + t * s + r * c, t * c - r * s) for t, r in self.silhouette]
-        lip_z = self.height_m * c - self.lip_radius_m * s
-        need = [self.lip_above_m - lip_z, self.floor_m - min(z for _, z in wall)]
-        over = self._lowest_over_glass(wall)
-        if over is not None:
-            need.append(self.clearance_m - over)
-        return max(need)
+        us = [bottom_u_m + t * s + r * c for t, r in self.silhouette]
+        zs = [t * c - r * s for t, r in self.silhouette]
+        need = max(
+            self.lip_above_m - (self.height_m * c - self.lip_radius_m * s),
+            self.floor_m - min(zs),
+        )
+        over = self._lowest_over_glass(us, zs)
+        return need if over is None else max(need, self.clearance_m - over)
 
     def step(self, axis: Sequence[float], bottom_u_m: float, dt_s: float) -> float:
         """The bottom height [m] now (``needed_m``, lowering no faster than ``descent_m_s``)."""
         self.last_m = max(self.needed_m(axis, bottom_u_m), self.last_m - self.descent_m_s * dt_s)
         return self.last_m
 
-    def _lowest_over_glass(self, wall: list[tuple[float, float]]) -> float | None:
-        """The lowest z of the wall polyline where |u| <= ``rim_m`` (bottom at z = 0)."""
-        low, edges = math.inf, (-self.rim_m, self.rim_m)
-        for (u0, z0), (u1, z1) in zip(wall, wall[1:], strict=False):
-            for u, z in ((u0, z0), (u1, z1)):
-                if abs(u) <= self.rim_m:
-                    low = min(low, z)
-            for edge in edges:
+    def _lowest_over_glass(self, us: list[float], zs: list[float]) -> float | None:
+        """The lowest z of the wall polyline (``us``, ``zs``; bottom at z = 0) where |u| <=
+        ``rim_m``: at its points there and where it crosses the rim's two edges."""
+        rim, low = self.rim_m, math.inf
+        for u, z in zip(us, zs, strict=True):
+            if -rim <= u <= rim and z < low:
+                low = z
+        for k in range(len(us) - 1):
+            u0, u1 = us[k], us[k + 1]
+            for edge in (-rim, rim):
                 if (u0 - edge) * (u1 - edge) < 0.0:
-                    low = min(low, z0 + (edge - u0) / (u1 - u0) * (z1 - z0))
+                    z = zs[k] + (edge - u0) / (u1 - u0) * (zs[k + 1] - zs[k])
+                    low = min(low, z)
         return None if low == math.inf else low
