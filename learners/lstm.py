@@ -107,46 +107,54 @@ def run_sequence(weights: PeepholeWeights, x: np.ndarray) -> np.ndarray:
 
 class PeepholeCell:
     """The network stepped one sample at a time on raw inputs, for the control loop: the
-    standardisation folded into the first layer, [W U] as one matrix, buffers written in
+    standardisation folded into the first layer, [W U] as one matrix, the sigmoid gates'
+    halving (sigmoid(z) = (1 + tanh(z / 2)) / 2) folded into their rows and peepholes (a
+    power of two: the same values), buffers and their views made once and written in
     place. ``reset()`` zeroes the state; ``step(x)`` returns omega [rad/s]."""
 
     def __init__(self, weights: PeepholeWeights) -> None:
         d, h = weights.w.shape[1], weights.hidden
         w = weights.w / weights.x_scale  # W (x - m) / s = (W / s) x - (W / s) m
-        self._wu = np.ascontiguousarray(np.hstack([w, weights.u]))
-        self._b = weights.b - w @ weights.x_mean
-        self._p = weights.p.copy()
+        half = np.full(4 * h, 0.5)
+        half[2 * h : 3 * h] = 1.0  # g is a tanh; i, f, o are sigmoids
+        self._wu = np.ascontiguousarray(np.hstack([w, weights.u]) * half[:, None])
+        self._b = (weights.b - w @ weights.x_mean) * half
+        self._p_if = 0.5 * weights.p[:2]
+        self._p_o = 0.5 * weights.p[2]
         self._w_out = weights.omega_scale_rad_s * weights.w_out
         self._b_out = weights.omega_scale_rad_s * weights.b_out
-        self._d, self._h = d, h
+        self._d = d
         self._xy = np.zeros(d + h)
         self._z = np.zeros(4 * h)
         self._c = np.zeros(h)
         self._tmp = np.zeros(h)
+        z = self._z
+        self._x, self._y = self._xy[:d], self._xy[d:]
+        self._if, self._ifg = z[: 2 * h], z[: 3 * h]
+        self._if_rows = z[: 2 * h].reshape(2, h)
+        self._i, self._f, self._g, self._o = z[:h], z[h : 2 * h], z[2 * h : 3 * h], z[3 * h :]
 
     def reset(self) -> None:
-        self._xy[self._d :] = 0.0
+        self._y[:] = 0.0
         self._c[:] = 0.0
 
     def step(self, x: list[float] | np.ndarray) -> float:
-        d, h, z, c, tmp = self._d, self._h, self._z, self._c, self._tmp
-        self._xy[:d] = x
+        z, c, o, gates = self._z, self._c, self._o, self._if
+        self._x[:] = x
         np.dot(self._wu, self._xy, out=z)
         z += self._b
-        z[: 2 * h] += np.concatenate((self._p[0] * c, self._p[1] * c))
-        np.tanh(z[: 2 * h] * 0.5, out=z[: 2 * h])  # i, f: sigmoid = (1 + tanh(z / 2)) / 2
-        z[: 2 * h] += 1.0
-        z[: 2 * h] *= 0.5
-        np.tanh(z[2 * h : 3 * h], out=z[2 * h : 3 * h])  # g
-        c *= z[h : 2 * h]
-        np.multiply(z[:h], z[2 * h : 3 * h], out=tmp)
-        c += tmp
-        o = z[3 * h :]
-        o += self._p[2] * c
-        np.tanh(o * 0.5, out=o)
+        self._if_rows += self._p_if * c  # the i, f peepholes on c_{t-1}
+        np.tanh(self._ifg, out=self._ifg)  # i, f halved: tanh(z / 2); g
+        gates += 1.0
+        gates *= 0.5
+        c *= self._f
+        np.multiply(self._i, self._g, out=self._tmp)
+        c += self._tmp
+        o += self._p_o * c  # the o peephole on c_t
+        np.tanh(o, out=o)
         o += 1.0
         o *= 0.5
-        y = self._xy[d:]
+        y = self._y
         np.tanh(c, out=y)
         y *= o
         return float(self._w_out @ y) + self._b_out
