@@ -1,0 +1,159 @@
+"""Where the spill of M0's pours comes from: each spilled particle's emission (time, the cup's
+tilt, where it left the lip and how fast, relative to the glass's axis) and where it came to
+rest (on the glass's rim, on the table, elsewhere), for pours of the committed campaign's
+contexts (``cbmc.runner.evaluation.pours``: the same names, fills and goals), with the lip
+``--lip-short`` [m] short of the glass's centre (the skill's ``lip_short_m``; 0.025 is its
+default).
+
+Ground truth (the particles), for evaluation only: the skill sees none of it.
+
+    python docs/results/lstm/spill_sites.py docs/results/lstm/spill-sites.json \
+        --containers paper002-cup,similar-cup --pours 3 --lip-short 0.025,0.01 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+M0 = Path(__file__).parent / "learners" / "m0.npz"
+POURS_SEED = 1  # the committed campaign's --seed
+RIM_BAND_M = 0.015  # a particle at rest this close to the glass's top height, over its wall
+TABLE_M = 0.03  # ... at rest below this height: on the table
+
+
+class SpillWatch:
+    """A monitor by its call only: every ``every`` cycles, the particles whose state
+    changed; keeps each emission and, for those that were spilled, where they rest."""
+
+    def __init__(self, plant: Any, every: int = 5) -> None:
+        from cbmc.robots.liquid import ParticleState
+
+        self.plant, self.every, self.k = plant, every, 0
+        self.state = ParticleState
+        self.prev = plant.classifier.state.copy()
+        self.emitted: dict[int, tuple[float, float, list[float], list[float]]] = {}
+        self.spilled: list[dict[str, Any]] = []
+
+    def __call__(self, sensors: Any, bounds: Any) -> frozenset[str]:
+        self.k += 1
+        if self.k % self.every:
+            return frozenset()
+        now = self.plant.classifier.state
+        changed = np.flatnonzero(now != self.prev)
+        if len(changed):
+            positions = self.plant.particle_positions()
+            velocities = self.plant.particle_velocities()
+            axis = np.asarray(sensors.cup_rotation)[:, 2]
+            tilt_deg = math.degrees(math.acos(min(max(float(axis[2]), -1.0), 1.0)))
+            for i in (int(j) for j in changed):
+                if now[i] == self.state.IN_FLIGHT and self.prev[i] == self.state.IN_CUP:
+                    self.emitted[i] = (
+                        sensors.time_s,
+                        tilt_deg,
+                        positions[i].tolist(),
+                        velocities[i].tolist(),
+                    )
+                elif now[i] == self.state.SPILLED and i in self.emitted:
+                    self.spilled.append({"particle": i, "rest": positions[i].tolist()})
+            self.prev = now.copy()
+        return frozenset()
+
+
+def _site(rest: np.ndarray, glass: Any, rim_outer_m: float) -> str:
+    r = math.hypot(rest[0] - glass.center_xy[0], rest[1] - glass.center_xy[1])
+    if abs(rest[2] - glass.z_max) <= RIM_BAND_M and r <= rim_outer_m:
+        return "glass rim"
+    return "table" if rest[2] < TABLE_M else "elsewhere"
+
+
+def spill_sites(container: str, index: int, lip_short_m: float) -> dict[str, Any]:
+    """One pour of the campaign's context ``m0_<container>_<index>``; its spilled particles."""
+    from cbmc.learners.lstm_skill import PouringLSTM
+    from cbmc.motion_frame import load_motion_frame
+    from cbmc.robots.containers import GLASS
+    from cbmc.runner.evaluation.pours import EVAL_STREAM
+    from cbmc.runner.pour_trial import default_frame, draw_pour_context, run_pour
+
+    context = draw_pour_context(container, POURS_SEED, index, EVAL_STREAM)
+    skill = PouringLSTM.from_weights(M0, lip_short_m=lip_short_m)
+    frame = load_motion_frame(default_frame()).bind({}, use_defaults=True)
+    made: list[SpillWatch] = []
+
+    def watchers(plant: Any) -> list[Any]:
+        made.append(SpillWatch(plant))
+        return made
+
+    _, pour = run_pour(frame, context, skill, f"m0_{container}_{index:03d}", watchers)
+    watch = made[0]
+    glass = watch.plant.target_region
+    rim_outer = GLASS.lip_radius_m + GLASS.wall_m + context.config().liquid_spec.particle_radius_m
+    cx, cy = glass.center_xy
+    particles = []
+    for spill in watch.spilled:
+        t, tilt, at, v = watch.emitted[spill["particle"]]
+        rest = np.asarray(spill["rest"])
+        particles.append(
+            {
+                "emitted_s": round(t, 3),
+                "tilt_deg": round(tilt, 1),
+                "from_glass_axis_m": [round(at[0] - cx, 4), round(at[1] - cy, 4)],
+                "height_over_glass_m": round(at[2] - glass.z_max, 4),
+                "velocity_m_s": [round(x, 3) for x in v],
+                "rest_from_glass_axis_m": round(math.hypot(rest[0] - cx, rest[1] - cy), 4),
+                "rest_site": _site(rest, glass, rim_outer),
+            }
+        )
+    return {
+        "name": f"m0_{container}_{index:03d}",
+        "lip_short_m": lip_short_m,
+        "v_desired_ml": context.v_desired_ml,
+        "fill": context.fill,
+        **{k: pour.attrs[k] for k in ("poured_ml", "spilled_ml", "ended_by")},
+        "spilled_particles": particles,
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out")
+    parser.add_argument("--containers", default="paper002-cup")
+    parser.add_argument("--pours", type=int, default=3, help="the first N contexts of each")
+    parser.add_argument("--lip-short", default="0.025", help="comma-separated [m]")
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args()
+    containers = args.containers.split(",")
+    lips = [float(x) for x in args.lip_short.split(",")]
+    tasks = [(c, i, lip) for lip in lips for c in containers for i in range(args.pours)]
+    with ProcessPoolExecutor(args.workers) as pool:
+        pours = list(pool.map(spill_sites, *zip(*tasks, strict=True)))
+    summary: dict[str, Any] = {}
+    for lip in lips:
+        mine = [p for p in pours if p["lip_short_m"] == lip]
+        sites = [s["rest_site"] for p in mine for s in p["spilled_particles"]]
+        summary[str(lip)] = {
+            "pours": len(mine),
+            "mean_spilled_ml": round(sum(p["spilled_ml"] for p in mine) / len(mine), 2),
+            "mean_abs_error_ml": round(
+                sum(abs(p["poured_ml"] - p["v_desired_ml"]) for p in mine) / len(mine), 2
+            ),
+            "spilled_particles_by_site": {s: sites.count(s) for s in sorted(set(sites))},
+        }
+    report = {
+        "made_by": f"python docs/results/lstm/spill_sites.py {args.out} --containers "
+        f"{args.containers} --pours {args.pours} --lip-short {args.lip_short} "
+        f"--workers {args.workers}",
+        "summary_by_lip_short_m": summary,
+        "pours": pours,
+    }
+    Path(args.out).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
