@@ -123,7 +123,6 @@ class PeepholeCell:
         self._p_o = 0.5 * weights.p[2]
         self._w_out = weights.omega_scale_rad_s * weights.w_out
         self._b_out = weights.omega_scale_rad_s * weights.b_out
-        self._d = d
         self._xy = np.zeros(d + h)
         self._z = np.zeros(4 * h)
         self._c = np.zeros(h)
