@@ -144,6 +144,18 @@ def main() -> None:
                 sum(abs(p["poured_ml"] - p["v_desired_ml"]) for p in mine) / len(mine), 2
             ),
             "spilled_particles_by_site": {s: sites.count(s) for s in sorted(set(sites))},
+            "by_container": {
+                c: {
+                    "pours": len(ps),
+                    "mean_abs_error_ml": round(
+                        sum(abs(p["poured_ml"] - p["v_desired_ml"]) for p in ps) / len(ps), 2
+                    ),
+                    "mean_spilled_ml": round(sum(p["spilled_ml"] for p in ps) / len(ps), 2),
+                    "timed_out": sum(p["ended_by"] != "converged" for p in ps),
+                }
+                for c in containers
+                if (ps := [p for p in mine if p["name"].startswith(f"m0_{c}_")])
+            },
         }
     report = {
         "made_by": f"python docs/results/lstm/spill_sites.py {args.out} --containers "
