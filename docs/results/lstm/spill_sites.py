@@ -120,6 +120,39 @@ def spill_sites(container: str, index: int, lip_short_m: float) -> dict[str, Any
     }
 
 
+def _summary(pours: list[dict[str, Any]], containers: list[str]) -> dict[str, Any]:
+    """Mean |error| and spill [ml] of ``pours``, their spilled particles by where they rest,
+    and per container the same with the timeouts."""
+
+    def mean(ps: list[dict[str, Any]], of: Any) -> float:
+        return round(sum(of(p) for p in ps) / len(ps), 2)
+
+    def error(p: dict[str, Any]) -> float:
+        return abs(p["poured_ml"] - p["v_desired_ml"])
+
+    def spill(p: dict[str, Any]) -> float:
+        return p["spilled_ml"]
+
+    sites = [s["rest_site"] for p in pours for s in p["spilled_particles"]]
+    per = {c: [p for p in pours if p["name"].startswith(f"m0_{c}_")] for c in containers}
+    return {
+        "pours": len(pours),
+        "mean_spilled_ml": mean(pours, spill),
+        "mean_abs_error_ml": mean(pours, error),
+        "spilled_particles_by_site": {s: sites.count(s) for s in sorted(set(sites))},
+        "by_container": {
+            c: {
+                "pours": len(ps),
+                "mean_abs_error_ml": mean(ps, error),
+                "mean_spilled_ml": mean(ps, spill),
+                "timed_out": sum(p["ended_by"] != "converged" for p in ps),
+            }
+            for c, ps in per.items()
+            if ps
+        },
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out")
@@ -133,30 +166,10 @@ def main() -> None:
     tasks = [(c, i, lip) for lip in lips for c in containers for i in range(args.pours)]
     with ProcessPoolExecutor(args.workers) as pool:
         pours = list(pool.map(spill_sites, *zip(*tasks, strict=True)))
-    summary: dict[str, Any] = {}
-    for lip in lips:
-        mine = [p for p in pours if p["lip_short_m"] == lip]
-        sites = [s["rest_site"] for p in mine for s in p["spilled_particles"]]
-        summary[str(lip)] = {
-            "pours": len(mine),
-            "mean_spilled_ml": round(sum(p["spilled_ml"] for p in mine) / len(mine), 2),
-            "mean_abs_error_ml": round(
-                sum(abs(p["poured_ml"] - p["v_desired_ml"]) for p in mine) / len(mine), 2
-            ),
-            "spilled_particles_by_site": {s: sites.count(s) for s in sorted(set(sites))},
-            "by_container": {
-                c: {
-                    "pours": len(ps),
-                    "mean_abs_error_ml": round(
-                        sum(abs(p["poured_ml"] - p["v_desired_ml"]) for p in ps) / len(ps), 2
-                    ),
-                    "mean_spilled_ml": round(sum(p["spilled_ml"] for p in ps) / len(ps), 2),
-                    "timed_out": sum(p["ended_by"] != "converged" for p in ps),
-                }
-                for c in containers
-                if (ps := [p for p in mine if p["name"].startswith(f"m0_{c}_")])
-            },
-        }
+    summary = {
+        str(lip): _summary([p for p in pours if p["lip_short_m"] == lip], containers)
+        for lip in lips
+    }
     report = {
         "made_by": f"python docs/results/lstm/spill_sites.py {args.out} --containers "
         f"{args.containers} --pours {args.pours} --lip-short {args.lip_short} "
