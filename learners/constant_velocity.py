@@ -23,8 +23,7 @@ class ConstantVelocityPour(ScaleTiltSkill):
     def __init__(
         self, forward_deg_s: float = 20.0, backward_deg_s: float = 30.0, **skill: Any
     ) -> None:
-        skill.setdefault("pour_low", True)  # held as the LSTM is (Table II's comparison)
-        super().__init__(**skill)
+        super().__init__(**self.held_low(skill))  # held as the LSTM is (Table II's comparison)
         if forward_deg_s <= 0.0 or backward_deg_s <= 0.0:
             raise ValueError("forward_deg_s and backward_deg_s must be > 0")
         self.forward_deg_s, self.backward_deg_s = forward_deg_s, backward_deg_s

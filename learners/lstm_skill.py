@@ -33,8 +33,7 @@ class PouringLSTM(ScaleTiltSkill):
 
     def __init__(self, relabel: bool = True, training: dict[str, Any] | None = None, **skill: Any):
         skill.setdefault("finish_share", FINISH_SHARE)
-        skill.setdefault("pour_low", True)
-        super().__init__(**skill)
+        super().__init__(**self.held_low(skill))
         self.relabel = relabel
         self.training = dict(training or {})
 

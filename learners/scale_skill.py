@@ -56,6 +56,12 @@ gives both): a skill with ``pour_low``, told them, in a frame that streams the p
 height row, holds the cup as low as ``cbmc.learners.lip_height.LipHeight`` lets it (else
 the frame's height holds)."""
 
+LOW_POUR: dict[str, Any] = {"pour_low": True, "lip_short_m": 0.01}
+"""How paper 000's skills (``PouringLSTM``, ``ConstantVelocityPour``) hold the cup unless
+told otherwise: as low as ``LipHeight`` lets, the lip 1 cm short of the glass's centre (as
+the demonstrators aim it). With the lip 2.5 cm short, the base's default, M0's Table I
+pours spilled 1.9-5.9x as much (docs/results/lstm/lip-short-1cm.json)."""
+
 
 class ScaleTiltSkill:
     """Base of the tilt-and-scale pouring skills (see the module)."""
@@ -87,6 +93,11 @@ class ScaleTiltSkill:
             raise ValueError(f"finish_share must lie in (0, 1), not {finish_share}")
         self.finish_share, self.pour_low = finish_share, pour_low
         self._phase: str | None = None
+
+    @staticmethod
+    def held_low(skill: dict[str, Any]) -> dict[str, Any]:
+        """``skill`` (keyword arguments) with ``LOW_POUR``'s values where it gives none."""
+        return {**LOW_POUR, **skill}
 
     # -- what a subclass gives -----------------------------------------------------------
     def begin_pour(self) -> None:

@@ -125,3 +125,31 @@ def test_the_height_row_is_streamed_only_by_a_skill_that_pours_low_and_knows_the
         assert ("p/cup-bottom-above-glass" in values) is expected
     with pytest.raises(ValueError, match="must both be > 0"):
         ConstantVelocityPour().reset({**told, "outer_radius_m": 0.04})
+
+
+def test_paper_000s_skills_aim_the_lip_1_cm_short_of_the_glass_unless_told():
+    from cbmc.learners.lstm_skill import PouringLSTM
+
+    b = container("similar-cup")
+    told = {
+        "cup_height_m": b.height_m,
+        "lip_radius_m": b.lip_radius_m,
+        "kappa_1_m": 2.0 / b.diameter_m,
+        "volume_ml": 300.0,
+        "v_desired_ml": 100.0,
+        "density_kg_m3": 1000.0,
+    }
+    streamed = {f"p/{row}": "tilt" for row in stream_rows()}
+    tilt = math.radians(60.0)
+    for skill, short_m in (
+        (ConstantVelocityPour(), 0.01),
+        (ConstantVelocityPour(lip_short_m=0.025), 0.025),
+    ):
+        skill.reset(told)
+        skill.begin_phase("p", streamed)
+        skill._stream.observe_axis([math.sin(tilt), 0.0, math.cos(tilt)])
+        bx = skill._stream.values()["p/cup-bottom-behind-glass"][0]
+        lip_x = bx + b.height_m * math.sin(tilt) + b.lip_radius_m * math.cos(tilt)
+        assert lip_x == pytest.approx(-short_m, abs=0.0021)  # within the row's tolerance
+    assert (PouringLSTM().lip_short_m, PouringLSTM().pour_low) == (0.01, True)
+    assert PouringLSTM(lip_short_m=0.02, pour_low=False).lip_short_m == 0.02
