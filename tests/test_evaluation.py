@@ -572,6 +572,18 @@ def test_a_cut_last_ledger_line_is_not_counted_and_dropped(tmp_path, ending):
     assert not drop_cut_line(ledger) and ledger.read_bytes() == good
 
 
+def test_a_gzipped_ledger_reads_as_the_plain_one(tmp_path):
+    import gzip
+
+    lines = [{"name": f"fixed_{i:04d}", "error_ml": float(i)} for i in range(3)]
+    text = "".join(json.dumps(x) + "\n" for x in lines).encode()
+    (tmp_path / "episodes.jsonl").write_bytes(text)
+    (tmp_path / "episodes.jsonl.gz").write_bytes(gzip.compress(text))
+    plain = read_ledger(tmp_path / "episodes.jsonl")
+    assert read_ledger(tmp_path / "episodes.jsonl.gz") == plain
+    assert list(plain) == ["fixed_0000", "fixed_0001", "fixed_0002"]
+
+
 def test_a_ledger_line_cut_short_by_a_kill_is_run_again(learned_campaign, tmp_path, capsys):
     out = copy_of(learned_campaign, tmp_path)
     ledger = out / "episodes.jsonl"

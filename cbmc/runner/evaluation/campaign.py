@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import errno
 import fcntl
+import gzip
 import json
 import os
 import sys
@@ -216,8 +217,10 @@ def _run(spec: EpisodeSpec) -> dict[str, Any]:
 
 
 def _rows(path: Path) -> list[tuple[int, bytes]]:
-    """(line number, text) of the non-blank lines of a JSON-lines file."""
-    lines = path.read_bytes().split(b"\n")
+    """(line number, text) of the non-blank lines of a JSON-lines file (gzipped if its name
+    ends in .gz, as the committed ledgers under docs/results/ are)."""
+    data = path.read_bytes()
+    lines = (gzip.decompress(data) if path.suffix == ".gz" else data).split(b"\n")
     return [(number, text) for number, text in enumerate(lines, start=1) if text.strip()]
 
 

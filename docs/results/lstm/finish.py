@@ -7,17 +7,17 @@ The pours run (or resume) into ``OUT/episodes.jsonl``; ``OUT/finish.json`` gives
 container the stats of the committed and of the new pours, and each pour whose result
 changed.
 
-    python docs/results/lstm/finish.py docs/results/lstm/episodes.jsonl.gz \
+    python docs/results/lstm/finish.py docs/results/lstm/first-campaign/episodes.jsonl.gz \
         docs/results/lstm/finish --workers 2
 """
 
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
 from pathlib import Path
 
+from cbmc.runner.evaluation.campaign import read_ledger
 from cbmc.runner.evaluation.pours import SIMILAR, mean_over, pour_specs, pour_stats
 from cbmc.runner.pour_trial import default_frame
 from cbmc.runner.practice import run_series
@@ -32,8 +32,7 @@ def main() -> None:
     parser.add_argument("out")
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
-    with gzip.open(args.ledger, "rt", encoding="utf-8") as f:
-        before = {x["name"]: x for x in (json.loads(line) for line in f if line.strip())}
+    before = read_ledger(Path(args.ledger))
     out = Path(args.out)
     specs = pour_specs("m0", "lstm", SIMILAR, POURS, SEED, str(M0), default_frame())
     after = {x["name"]: x for x in run_series(specs, out / "episodes.jsonl", args.workers)}

@@ -1,31 +1,31 @@
-"""The campaign with the low pour (``cbmc.learners.lip_height``) beside the pours it repeats:
-per container and model, the mean |error|, spill and timeouts of the same contexts.
+"""A campaign beside the pours it repeats: per container and model, the mean |error|, spill
+and timeouts of the same contexts (the same pour names), ``before`` and ``after``.
 
-Table I's pours are set beside ``finish/episodes.jsonl`` (the same M0 and code but for the
-height: the only difference is the low pour); the rest beside the committed campaign
-(``episodes.jsonl.gz``, which also ran without the finish: two differences).
+By default (the campaign with the low pour, ``cbmc.learners.lip_height``) Table I's pours
+are set beside ``finish/episodes.jsonl`` (the same M0 and code but for the height: the only
+difference is the low pour) and the rest beside the first campaign
+(``first-campaign/episodes.jsonl.gz``, which also ran without the finish: two
+differences). With ``--against LEDGER`` every pour is set beside that ledger's.
 
     python docs/results/lstm/low_pour.py docs/results/lstm/low-pour/episodes.jsonl.gz \
         docs/results/lstm/low-pour/against-height.json
+    python docs/results/lstm/low_pour.py docs/results/lstm/episodes.jsonl.gz \
+        docs/results/lstm/against-lip-short.json \
+        --against docs/results/lstm/low-pour/episodes.jsonl.gz
 """
 
 from __future__ import annotations
 
 import argparse
-import gzip
 import json
 from collections import defaultdict
 from pathlib import Path
 from statistics import mean
 from typing import Any
 
+from cbmc.runner.evaluation.campaign import read_ledger
+
 HERE = Path(__file__).parent
-
-
-def _read(path: Path) -> dict[str, dict[str, Any]]:
-    opener = gzip.open if path.suffix == ".gz" else open
-    with opener(path, "rt", encoding="utf-8") as f:
-        return {x["name"]: x for x in (json.loads(line) for line in f if line.strip())}
 
 
 def _stats(lines: list[dict[str, Any]]) -> dict[str, float]:
@@ -39,25 +39,30 @@ def _stats(lines: list[dict[str, Any]]) -> dict[str, float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("ledger", help="the low pour's campaign episodes (.jsonl or .jsonl.gz)")
+    parser.add_argument("ledger", help="the campaign's episodes (.jsonl or .jsonl.gz)")
     parser.add_argument("out")
+    parser.add_argument("--against", help="a ledger to set every pour beside")
     args = parser.parse_args()
-    new = _read(Path(args.ledger))
-    finish = _read(HERE / "finish" / "episodes.jsonl")
-    committed = _read(HERE / "episodes.jsonl.gz")
+    new = read_ledger(Path(args.ledger))
+    if args.against:
+        finish, rest, label = {}, read_ledger(Path(args.against)), "against"
+    else:
+        finish = read_ledger(HERE / "finish" / "episodes.jsonl")
+        rest, label = read_ledger(HERE / "first-campaign" / "episodes.jsonl.gz"), "first campaign"
     groups: dict[str, dict[str, list[tuple[dict[str, Any], dict[str, Any]]]]] = defaultdict(
         lambda: defaultdict(list)
     )
     for name, line in new.items():
         model = name.rsplit("_", 2)[0]  # m0, a baseline, gip-<container>
-        before, against = (finish, "finish") if name in finish else (committed, "committed")
+        before, against = (finish, "finish") if name in finish else (rest, label)
         if name in before:
             groups[f"{model} vs {against}"][line["container"]].append((before[name], line))
     report: dict[str, Any] = {
-        "made_by": f"python docs/results/lstm/low_pour.py {args.ledger} {args.out}",
+        "made_by": f"python docs/results/lstm/low_pour.py {args.ledger} {args.out}"
+        + (f" --against {args.against}" if args.against else ""),
         "by_model": {
             key: {
-                c: {"before": _stats([b for b, _ in p]), "low": _stats([n for _, n in p])}
+                c: {"before": _stats([b for b, _ in p]), "after": _stats([n for _, n in p])}
                 for c, p in sorted(per.items())
             }
             for key, per in sorted(groups.items())
