@@ -65,9 +65,10 @@ def test_a_killed_writer_leaves_every_completed_episode(tmp_path):
     killed_mid_write = 0
     for kill_after in (1.5, 0.7, 2.2, 1.1):
         writer = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
-        time.sleep(kill_after)
+        first = writer.stdout.readline()  # one episode written: the start-up is over, however
+        time.sleep(kill_after)  # slow the machine (a loaded one may take seconds to import)
         writer.send_signal(signal.SIGKILL)
-        printed = writer.communicate()[0].split()
+        printed = [*first.split(), *writer.communicate()[0].split()]
         writer.wait()
         killed_mid_write += any((tmp_path / "demos.h5.episodes").glob("*.tmp"))
         store = EpisodeStore(path)
