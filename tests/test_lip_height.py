@@ -12,7 +12,7 @@ import pytest
 from cbmc.learners.constant_velocity import ConstantVelocityPour
 from cbmc.learners.lip_height import GLASS_RIM_RADIUS_M, LipHeight
 from cbmc.learners.tilt_stream import TiltStream, stream_rows
-from cbmc.robots.containers import GLASS, container
+from cbmc.robots.containers import GLASS, Container, container
 
 
 def _wall(height: LipHeight, axis: list[float], bottom_u: float, bottom_z: float) -> np.ndarray:
@@ -97,6 +97,18 @@ def test_bad_shapes_are_refused():
         LipHeight([(0.0, 0.04), (0.1, 0.04)], 0.1, 0.04, descent_m_s=0.0)
 
 
+def _told(b: Container) -> dict[str, float]:
+    """The context a skill is told for 300 ml of water in ``b``, 100 ml wanted."""
+    return {
+        "cup_height_m": b.height_m,
+        "lip_radius_m": b.lip_radius_m,
+        "kappa_1_m": 2.0 / b.diameter_m,
+        "volume_ml": 300.0,
+        "v_desired_ml": 100.0,
+        "density_kg_m3": 1000.0,
+    }
+
+
 def test_the_height_row_is_streamed_only_by_a_skill_that_pours_low_and_knows_the_shape():
     rows = stream_rows()
     assert rows[4] == "cup-bottom-above-glass"
@@ -105,14 +117,7 @@ def test_the_height_row_is_streamed_only_by_a_skill_that_pours_low_and_knows_the
     bare.begin("p", streamed, "tilt")
     assert "p/cup-bottom-above-glass" not in bare.values()  # the frame's height holds
     b = container("narrow-neck-bottle")
-    told = {
-        "cup_height_m": b.height_m,
-        "lip_radius_m": b.lip_radius_m,
-        "kappa_1_m": 2.0 / b.diameter_m,
-        "volume_ml": 300.0,
-        "v_desired_ml": 100.0,
-        "density_kg_m3": 1000.0,
-    }
+    told = _told(b)
     for skill, shape, expected in (
         (ConstantVelocityPour(), True, True),
         (ConstantVelocityPour(pour_low=False), True, False),
@@ -131,14 +136,7 @@ def test_paper_000s_skills_aim_the_lip_1_cm_short_of_the_glass_unless_told():
     from cbmc.learners.lstm_skill import PouringLSTM
 
     b = container("similar-cup")
-    told = {
-        "cup_height_m": b.height_m,
-        "lip_radius_m": b.lip_radius_m,
-        "kappa_1_m": 2.0 / b.diameter_m,
-        "volume_ml": 300.0,
-        "v_desired_ml": 100.0,
-        "density_kg_m3": 1000.0,
-    }
+    told = _told(b)
     streamed = {f"p/{row}": "tilt" for row in stream_rows()}
     tilt = math.radians(60.0)
     for skill, short_m in (
