@@ -13,10 +13,10 @@ rule's tilt back counts once the commanded tilt has come back below that share o
 largest: the skill then brings the cup upright itself at ``RETURN_RAD_S`` (a learned rule
 whose tilt back stops short of upright, beyond where its demonstrations ended, would
 otherwise hold the cup tilted, its pour over, until the phase times out). With ``pour_low``
-the cup's bottom height is streamed too, the lip held just over the rim (``SHAPE``). A
-subclass gives
-the rule, ``command(tilt_rad, volume_ml) -> omega`` [rad/s], and ``begin_pour()`` to reset
-its state.
+the cup's bottom height is streamed too, the lip held just over the rim (``SHAPE``).
+With ``surge_guard`` the command passes ``cbmc.learners.surge_guard.SurgeGuard`` (the
+wrist F/T's weight caps the tilt after a surge). A subclass gives the rule,
+``command(tilt_rad, volume_ml) -> omega`` [rad/s], and ``begin_pour()`` to reset its state.
 A broken sample (NaN) holds the last values. A skill that pours by time and tilt alone
 (``uses_scale = False``: paper 003's tilt profile onto the turntable, where no scale is)
 gets NaN for the volume and runs in scenes without one. Plain floats.
@@ -32,6 +32,7 @@ import numpy as np
 
 from cbmc.learners.base import Sensors, StreamedValue, sensor
 from cbmc.learners.lip_height import LipHeight
+from cbmc.learners.surge_guard import SurgeGuard
 from cbmc.learners.tilt_stream import TiltStream
 
 RETURN_RAD_S = -1.0
@@ -81,6 +82,7 @@ class ScaleTiltSkill:
         target: str = "glass",
         finish_share: float | None = None,
         pour_low: bool = False,
+        surge_guard: bool = False,
     ) -> None:
         self.channel, self.rate_hz, self.target = channel, rate_hz, target
         self.tolerance_m, self.rate_margin_rad_s, self.lip_short_m = (
@@ -92,6 +94,7 @@ class ScaleTiltSkill:
         if finish_share is not None and not 0.0 < finish_share < 1.0:
             raise ValueError(f"finish_share must lie in (0, 1), not {finish_share}")
         self.finish_share, self.pour_low = finish_share, pour_low
+        self.guard = SurgeGuard() if surge_guard else None
         self._phase: str | None = None
 
     @staticmethod
@@ -124,6 +127,8 @@ class ScaleTiltSkill:
         ):
             raise ValueError(f"the context's {' and '.join(SHAPE)} must both be > 0 if given")
         self._phase = None
+        if self.guard is not None:
+            self.guard.begin(values["density_kg_m3"])
 
     def begin_phase(self, name: str, streamed: Mapping[str, str]) -> None:
         """A phase begins: the pour if it streams parameters on this channel."""
@@ -146,6 +151,8 @@ class ScaleTiltSkill:
         self._phase = name if self._stream.begin(name, streamed, self.channel) else None
         self._tare_kg: float | None = None
         self._tilted, self._returning, self._peak_rad = False, False, 0.0
+        if self.guard is not None and self._phase is not None:
+            self.guard.begin(c["density_kg_m3"])  # its surges stay readable after the pour
         self.begin_pour()
 
     def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
@@ -172,6 +179,8 @@ class ScaleTiltSkill:
             omega = float(self.command(tilt, volume))
             if not math.isfinite(omega):
                 omega = 0.0  # a rule that breaks holds the tilt
+        if self.guard is not None:
+            omega = self.guard.command(sensors, tilt, omega)
         alpha = self._stream.advance(omega, 1.0 / self.rate_hz)
         self._peak_rad = max(self._peak_rad, alpha)
         if alpha >= self.pour_tilt_rad:

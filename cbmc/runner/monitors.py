@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from cbmc.motion_frame import PhaseBounds
+from cbmc.robots.held_mass import HeldMass
 
 STOP_POURING = "stop-pouring"
 MONITORED_PHASE = "tilt-bottle-down"
@@ -133,8 +134,7 @@ class PouringMonitor(_VolumeMonitor):
     filter_s: float = 0.1
     settle_s: float = 0.3
     baseline_s: float = 0.2
-    _mass: deque[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=deque)
-    _force_sum: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    _weigh: HeldMass | None = None
     _start_s: float | None = None
     _full_kg: float | None = None
     _full_sum: float = 0.0
@@ -157,20 +157,12 @@ class PouringMonitor(_VolumeMonitor):
         return max(0.0, self._full_kg - held) / self.density_kg_m3 * 1e6
 
     def _held_kg(self, sensors: Any) -> float:
-        """The mass the hand holds [kg] over the last ``filter_s``: |mean F| / |g + mean a|,
-        F the hand's force on the cup in world axes, a the cup's acceleration (the change of
-        its velocity over the window), so that carrying and tilting do not read as weight."""
-        now = sensors.time_s
-        force = sensors.cup_rotation @ sensors.wrist_force
-        self._mass.append((now, force, np.array(sensors.cup_twist[:3], dtype=float)))
-        self._force_sum = self._force_sum + force
-        while self._mass[0][0] < now - self.filter_s:
-            self._force_sum = self._force_sum - self._mass.popleft()[1]
-        t0, _, v0 = self._mass[0]
-        accel = (self._mass[-1][2] - v0) / (now - t0) if now > t0 else np.zeros(3)
-        weight = accel + (0.0, 0.0, self.gravity_m_s2)  # F = m (a - g), g = (0, 0, -g)
-        mean_force = self._force_sum / len(self._mass)
-        return float(np.linalg.norm(mean_force) / np.linalg.norm(weight))
+        """The mass the hand holds [kg] over the last ``filter_s`` (``HeldMass``)."""
+        if self._weigh is None:
+            self._weigh = HeldMass(self.filter_s, self.gravity_m_s2)
+        return self._weigh.kg(
+            sensors.time_s, sensors.cup_rotation, sensors.wrist_force, sensors.cup_twist[:3]
+        )
 
 
 @dataclass

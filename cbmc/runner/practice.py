@@ -42,7 +42,8 @@ EPOCHS_PER_POUR = 10  # "epochs equivalent to 10 times the number of available s
 class PourSpec:
     """One pour of a series; everything a worker needs, picklable. ``learner``: a
     registered streamed skill (``lstm`` runs ``weights``); ``record``: where to keep the
-    recording (None: not kept)."""
+    recording (None: not kept); ``options``: keyword arguments of the skill's constructor
+    (``cbmc.learners.scale_skill.ScaleTiltSkill``'s, e.g. ``(("surge_guard", True),)``)."""
 
     name: str
     learner: str
@@ -50,25 +51,27 @@ class PourSpec:
     weights: str | None = None
     frame_path: str = ""
     record: str | None = None
+    options: tuple[tuple[str, Any], ...] = ()
 
 
-_LOADED: dict[tuple[str, str | None], Any] = {}
+_LOADED: dict[tuple[str, str | None, tuple[tuple[str, Any], ...]], Any] = {}
 
 
-def make_skill(learner: str, weights: str | None) -> Any:
-    """The streamed skill ``learner`` (``lstm``: from the weights file)."""
-    key = (learner, weights)
+def make_skill(learner: str, weights: str | None, options: tuple[tuple[str, Any], ...] = ()) -> Any:
+    """The streamed skill ``learner`` (``lstm``: from the weights file) built with
+    ``options``."""
+    key = (learner, weights, options)
     if key not in _LOADED:
         if learner == "lstm":
             from cbmc.learners.lstm_skill import PouringLSTM
 
             if weights is None:
                 raise CbmcError("the lstm skill needs a weights file")
-            _LOADED[key] = PouringLSTM.from_weights(weights)
+            _LOADED[key] = PouringLSTM.from_weights(weights, **dict(options))
         else:
             from cbmc.learners.registry import learner_class
 
-            _LOADED[key] = learner_class(learner)().fit([])
+            _LOADED[key] = learner_class(learner)(**dict(options)).fit([])
     return _LOADED[key]
 
 
@@ -79,9 +82,8 @@ def run_pour_spec(spec: PourSpec) -> dict[str, Any]:
         from cbmc.motion_frame import load_motion_frame
 
         frame = load_motion_frame(spec.frame_path or default_frame()).bind({}, use_defaults=True)
-        result, pour = run_pour(
-            frame, spec.context, make_skill(spec.learner, spec.weights), spec.name
-        )
+        skill = make_skill(spec.learner, spec.weights, spec.options)
+        result, pour = run_pour(frame, spec.context, skill, spec.name)
         drink = pour.attrs
         line = {
             "name": spec.name,
@@ -102,6 +104,11 @@ def run_pour_spec(spec: PourSpec) -> dict[str, Any]:
             "wall_time_s": result.episode.wall_time_s,
             "record": spec.record,
         }
+        if spec.options:
+            line["options"] = dict(spec.options)
+        guard = getattr(skill, "guard", None)
+        if guard is not None:  # the surge guard's firings (cbmc.learners.surge_guard)
+            line["surges"] = guard.surges
         if spec.record is not None:
             Path(spec.record).parent.mkdir(parents=True, exist_ok=True)
             write_sequence_set(spec.record, [pour], {"rate_hz": 60.0, "made_by": "cbmc practice"})

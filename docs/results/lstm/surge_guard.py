@@ -1,0 +1,97 @@
+"""M0 with the surge guard (``cbmc.learners.surge_guard``, ours, beyond paper 000) on the
+committed campaign's contexts, and where its limit comes from.
+
+1. ``demo-outflow.json``: the largest outflow over 0.2 s of each of paper 000's
+   demonstrations (the particles leaving the container, counted: evaluation data, used
+   here only to choose the guard's constant ``SURGE_ML_S``), per container.
+2. ``episodes.jsonl``: M0 (``learners/m0.npz``) with ``surge_guard=True`` pours the
+   campaign's contexts (``cbmc.runner.evaluation.pours.pour_specs``: the same names, fills
+   and goals) in ``--containers``; each line also lists the guard's firings (``surges``).
+   Resumes from the ledger.
+3. ``against-no-guard.json``: each pour beside the same pour of the committed campaign
+   (``episodes.jsonl.gz``, no guard): ``low_pour.py --against``.
+
+    python docs/results/lstm/surge_guard.py docs/results/lstm/surge \
+        --containers narrow-neck-bottle,wine-bottle --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from cbmc.data import sequence_set
+from cbmc.learners.sequence_set import read_sequence_set
+from cbmc.runner.evaluation.pours import pour_specs
+from cbmc.runner.pour_trial import default_frame
+from cbmc.runner.practice import run_series
+
+HERE = Path(__file__).parent
+M0 = HERE / "learners" / "m0.npz"
+POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
+WINDOW_S = 0.2  # the guard's window (SurgeGuard's default)
+
+
+def demo_outflow() -> dict[str, object]:
+    """Per container of paper 000's demonstrations: the largest outflow over ``WINDOW_S``
+    [ml/s] of its pours (median, largest)."""
+    data = read_sequence_set(sequence_set())
+    peaks: dict[str, list[float]] = {}
+    for pour in data.pours:
+        if pour.attrs.get("style") != "paper000":
+            continue
+        t = pour.channel("time_s").astype(float)
+        in_cup = pour.channel("in_cup_ml").astype(float)
+        n = int(round(WINDOW_S * float(data.attrs["rate_hz"])))
+        rate = (in_cup[:-n] - in_cup[n:]) / (t[n:] - t[:-n])
+        peaks.setdefault(str(pour.attrs["container"]), []).append(float(rate.max()))
+    every = [p for ps in peaks.values() for p in ps]
+    return {
+        "window_s": WINDOW_S,
+        "pours": len(every),
+        "largest_ml_s": round(max(every), 1),
+        "by_container": {
+            c: {"median_ml_s": round(float(np.median(ps)), 1), "largest_ml_s": round(max(ps), 1)}
+            for c, ps in sorted(peaks.items())
+        },
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out")
+    parser.add_argument("--containers", default="narrow-neck-bottle,wine-bottle")
+    parser.add_argument("--pours", type=int, default=POURS)
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    outflow = {"made_by": f"python docs/results/lstm/surge_guard.py {args.out}", **demo_outflow()}
+    (out / "demo-outflow.json").write_text(json.dumps(outflow, indent=1) + "\n", encoding="utf-8")
+    containers = args.containers.split(",")
+    specs = [
+        replace(s, options=(("surge_guard", True),))
+        for s in pour_specs("m0", "lstm", containers, args.pours, SEED, str(M0), default_frame())
+    ]
+    run_series(specs, out / "episodes.jsonl", args.workers)
+    subprocess.run(
+        [
+            sys.executable,
+            str(HERE / "low_pour.py"),
+            str(out / "episodes.jsonl"),
+            str(out / "against-no-guard.json"),
+            "--against",
+            str(HERE / "episodes.jsonl.gz"),
+        ],
+        check=True,
+    )
+
+
+if __name__ == "__main__":
+    main()
