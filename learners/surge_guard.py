@@ -1,6 +1,6 @@
 """A reflex of the streamed pouring skills against a surge: a necked container tilted past
-its body's horizontal empties at once (in the plant a narrow-neck bottle went from ~35 to
-~300 ml/s within 1 deg past 90 deg; docs/results.md, "Paper 000"), a jet that overshoots
+its body's horizontal empties at once (in the plant the narrow-neck bottle's outflow rose
+several-fold within a degree past 90; docs/results.md, "Paper 000"), a jet that overshoots
 the glass. A rule learned on cups keeps tilting there.
 
 ``SurgeGuard`` weighs the container in the hand (``cbmc.robots.held_mass.HeldMass``, the

@@ -72,7 +72,8 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    outflow = {"made_by": f"python docs/results/lstm/surge_guard.py {args.out}", **demo_outflow()}
+    made_by = "docs/results/lstm/surge_guard.py (step 1, whatever OUT)"
+    outflow = {"made_by": made_by, **demo_outflow()}
     (out / "demo-outflow.json").write_text(json.dumps(outflow, indent=1) + "\n", encoding="utf-8")
     containers = args.containers.split(",")
     specs = [
