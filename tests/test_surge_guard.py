@@ -134,3 +134,16 @@ def test_a_skill_with_the_guard_tilts_back_after_a_surge_and_one_without_tilts_o
         alphas[guarded] = skill._stream.alpha_rad
     assert alphas[False] > tilt  # the rule tilts on at 20 deg/s
     assert alphas[True] < tilt - math.radians(3.0)
+
+
+def test_a_series_builds_its_skill_with_the_options_its_specs_carry(tmp_path):
+    from cbmc.learners.lstm import random_weights, save_weights
+    from cbmc.runner.practice import make_skill, practice_specs
+
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=3), weights)
+    guard = (("surge_guard", True),)
+    specs = practice_specs("narrow-neck-bottle", 2, str(weights), tmp_path, 1, options=guard)
+    assert [s.options for s in specs] == [guard, guard]
+    assert make_skill("lstm", str(weights), guard).guard is not None
+    assert make_skill("lstm", str(weights)).guard is None  # cached apart, by the options

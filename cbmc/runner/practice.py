@@ -140,9 +140,11 @@ def practice_specs(
     seed: int,
     first: int = 0,
     frame: str | None = None,
+    options: tuple[tuple[str, Any], ...] = (),
 ) -> list[PourSpec]:
     """Practice pours ``first`` .. ``first + pours - 1`` in ``container`` with the model
-    ``weights``, each recorded under ``out/recordings/``."""
+    ``weights`` (the skill built with ``options``: ``PourSpec``), each recorded under
+    ``out/recordings/``."""
     specs = []
     for index in range(first, first + pours):
         context = draw_pour_context(container, seed, index, PRACTICE_STREAM)
@@ -155,6 +157,7 @@ def practice_specs(
                 weights,
                 frame or str(default_frame()),
                 str(out / "recordings" / f"{name}.h5"),
+                options,
             )
         )
     return specs
@@ -217,6 +220,11 @@ def series_error_ml(lines: Sequence[dict[str, Any]]) -> float:
     return float(np.mean([abs(line["scale_ml"] - line["v_desired_ml"]) for line in lines]))
 
 
+def _told(options: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
+    """The skill's options for a provenance (none: nothing)."""
+    return {"skill_options": dict(options)} if options else {}
+
+
 def gip_batch(
     base: str | Path,
     container: str,
@@ -228,11 +236,13 @@ def gip_batch(
     epochs: int | None = None,
     frame: str | None = None,
     executor: str = "process",
+    options: tuple[tuple[str, Any], ...] = (),
 ) -> dict[str, Any]:
     """Batch GiP: ``pours`` practices with ``base``, one fine-tuning on all of them
-    (``frame``: the pour's motion frame, default ``pour-stream.yaml``)."""
+    (``frame``: the pour's motion frame, default ``pour-stream.yaml``; ``options``: the
+    skill's, ``PourSpec``)."""
     out = Path(out)
-    specs = practice_specs(container, pours, str(base), out, seed, frame=frame)
+    specs = practice_specs(container, pours, str(base), out, seed, frame=frame, options=options)
     lines = run_series(specs, out / "practice.jsonl", workers, progress, executor)
     model = out / "model.npz"
     if not model.exists():
@@ -240,7 +250,7 @@ def gip_batch(
             base,
             recordings(lines),
             model,
-            {"gip": "batch", "container": container, "seed": seed},
+            {"gip": "batch", "container": container, "seed": seed, **_told(options)},
             epochs=epochs,
             seed=seed,
         )

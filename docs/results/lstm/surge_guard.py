@@ -8,11 +8,15 @@ committed campaign's contexts, and where its limit comes from.
    campaign's contexts (``cbmc.runner.evaluation.pours.pour_specs``: the same names, fills
    and goals) in ``--containers``; each line also lists the guard's firings (``surges``).
    Resumes from the ledger.
-3. ``against-no-guard.json``: each pour beside the same pour of the committed campaign
+3. With ``--gip N``, batch GiP with the guard in each container as the campaign's
+   (``cbmc.runner.practice.gip_batch``: M0, N practices of the campaign's practice contexts,
+   the paper's fine-tuning; under ``gip/<container>/``), then the fine-tuned model with the
+   guard pours the campaign's contexts (``gip-<container>_...``, as the campaign names them).
+4. ``against-no-guard.json``: each pour beside the same pour of the committed campaign
    (``episodes.jsonl.gz``, no guard): ``low_pour.py --against``.
 
-    python docs/results/lstm/surge_guard.py docs/results/lstm/surge \
-        --containers narrow-neck-bottle,wine-bottle --workers 2
+    python docs/results/lstm/surge_guard.py docs/results/lstm/surge/narrow-neck-bottle \
+        --containers narrow-neck-bottle --gip 12 --workers 2
 """
 
 from __future__ import annotations
@@ -30,12 +34,13 @@ from cbmc.data import sequence_set
 from cbmc.learners.sequence_set import read_sequence_set
 from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.pour_trial import default_frame
-from cbmc.runner.practice import run_series
+from cbmc.runner.practice import gip_batch, run_series
 
 HERE = Path(__file__).parent
 M0 = HERE / "learners" / "m0.npz"
 POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 WINDOW_S = 0.2  # the guard's window (SurgeGuard's default)
+GUARD = (("surge_guard", True),)  # the skill's options (PourSpec.options)
 
 
 def demo_outflow() -> dict[str, object]:
@@ -68,6 +73,7 @@ def main() -> None:
     parser.add_argument("out")
     parser.add_argument("--containers", default="narrow-neck-bottle,wine-bottle")
     parser.add_argument("--pours", type=int, default=POURS)
+    parser.add_argument("--gip", type=int, default=0, help="practices per container for GiP")
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
     out = Path(args.out)
@@ -75,12 +81,18 @@ def main() -> None:
     made_by = "docs/results/lstm/surge_guard.py (step 1, whatever OUT)"
     outflow = {"made_by": made_by, **demo_outflow()}
     (out / "demo-outflow.json").write_text(json.dumps(outflow, indent=1) + "\n", encoding="utf-8")
-    containers = args.containers.split(",")
+    containers, frame = args.containers.split(","), str(default_frame())
     specs = [
-        replace(s, options=(("surge_guard", True),))
-        for s in pour_specs("m0", "lstm", containers, args.pours, SEED, str(M0), default_frame())
+        replace(s, options=GUARD)
+        for s in pour_specs("m0", "lstm", containers, args.pours, SEED, str(M0), frame)
     ]
     run_series(specs, out / "episodes.jsonl", args.workers)
+    for c in containers if args.gip else ():
+        gip = gip_batch(
+            M0, c, args.gip, out / "gip" / c, SEED, args.workers, frame=frame, options=GUARD
+        )
+        tuned = pour_specs(f"gip-{c}", "lstm", (c,), args.pours, SEED, gip["model"], frame)
+        run_series([replace(s, options=GUARD) for s in tuned], out / "episodes.jsonl", args.workers)
     subprocess.run(
         [
             sys.executable,
