@@ -75,6 +75,8 @@ class SurgeGuard:
             sensor(sensors, "wrist_ft")[:3],
             sensor(sensors, "cup_twist")[:3],
         )
+        if not math.isfinite(kg):
+            return 0.0  # nothing weighed yet
         self._held.append((now, kg))
         while self._held[0][0] < now - self.window_s - 1e-9:
             self._held.popleft()
@@ -96,13 +98,7 @@ class SurgeGuard:
         if self._armed and flow > self.limit_ml_s and tilt_rad >= self.from_tilt_rad:
             cap = tilt_rad - self.margin_rad
             self.cap_rad = cap if self.cap_rad is None else min(self.cap_rad, cap)
-            self.surges.append(
-                {
-                    "time_s": float(sensor(sensors, "time_s")),
-                    "tilt_rad": tilt_rad,
-                    "outflow_ml_s": flow,
-                }
-            )
+            self.surges.append({"time_s": now, "tilt_rad": tilt_rad, "outflow_ml_s": flow})
             self._armed = False
         elif not self._armed and flow < 0.5 * self.limit_ml_s:
             self._armed = True

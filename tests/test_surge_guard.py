@@ -51,6 +51,17 @@ def test_the_held_mass_is_the_mass_whatever_the_tilt_and_the_acceleration():
     assert abs(naive - 0.42) > 0.02
 
 
+def test_a_broken_f_t_sample_is_left_out_of_the_weighing():
+    weigh = HeldMass(filter_s=0.1, gravity_m_s2=G)
+    s = _sample(0.0, 0.3, 0.5)
+    assert math.isnan(weigh.kg(0.0, s.cup_rotation, [math.nan, 0.0, 0.0], s.cup_twist[:3]))
+    for k in range(1, 20):
+        s = _sample(k / RATE_HZ, 0.3, 0.5)
+        force = [math.nan] * 3 if k == 10 else s.wrist_ft[:3]
+        kg = weigh.kg(s.time_s, s.cup_rotation, force, s.cup_twist[:3])
+        assert kg == pytest.approx(0.3, rel=1e-9)
+
+
 def _pour(guard: SurgeGuard, flows: list[tuple[float, float, float]], kg: float = 0.5):
     """Run ``guard`` through (seconds, outflow [ml/s], tilt [deg]) stretches at 60 Hz with
     the rule commanding +0.3 rad/s; the commands and the mass left."""

@@ -149,7 +149,7 @@ class PouringMonitor(_VolumeMonitor):
         if self._full_kg is None:  # after the liquid has settled, before any can leave
             elapsed = sensors.time_s - self._start_s
             if elapsed < self.settle_s + self.baseline_s:
-                if elapsed >= self.settle_s:
+                if elapsed >= self.settle_s and np.isfinite(held):
                     self._full_sum += held
                     self._full_n += 1
                 return 0.0
