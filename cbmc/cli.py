@@ -354,9 +354,12 @@ def _practice(args: argparse.Namespace) -> int:
     _need_torch("cbmc practice")
     container = _container(args.container)
     base = _weights(args.weights)
+    options = (("surge_guard", True),) if args.surge_guard else ()
     if args.mode == "batch":
         pours = 36 if args.pours is None else args.pours
-        result = gip_batch(base, container, pours, Path(args.out), args.seed, args.workers)
+        result = gip_batch(
+            base, container, pours, Path(args.out), args.seed, args.workers, options=options
+        )
     else:
         result = gip_gradual(
             base,
@@ -367,6 +370,7 @@ def _practice(args: argparse.Namespace) -> int:
             args.rounds,
             args.seed,
             args.workers,
+            options=options,
         )
     write_json(Path(args.out) / "practice.json", result)
     print(json.dumps(result))
@@ -723,6 +727,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=5.0,
         help="gradual: stop below this mean |scale - goal| [ml]",
+    )
+    practice.add_argument(
+        "--surge-guard",
+        action="store_true",
+        help="practise with the surge guard (cbmc.learners.surge_guard: the wrist F/T caps "
+        "the tilt after a bottle's dump; ours, beyond paper 000)",
     )
     practice.add_argument("--workers", type=arguments.count, default=1)
     practice.add_argument("--seed", type=arguments.seed, default=0)

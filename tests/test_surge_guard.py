@@ -158,3 +158,50 @@ def test_a_series_builds_its_skill_with_the_options_its_specs_carry(tmp_path):
     assert [s.options for s in specs] == [guard, guard]
     assert make_skill("lstm", str(weights), guard).guard is not None
     assert make_skill("lstm", str(weights)).guard is None  # cached apart, by the options
+
+
+def test_gip_practises_with_the_skill_s_options_and_its_models_record_them(tmp_path, monkeypatch):
+    from cbmc.runner import practice
+
+    seen, provenances = [], []
+
+    def fake_series(specs, ledger, *args):
+        seen.extend(specs)
+        return [{"scale_ml": 30.0, "v_desired_ml": 10.0, "record": s.name} for s in specs]
+
+    def fake_fine_tune(base, pours, out, provenance, **kw):
+        provenances.append(provenance)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(str(base))
+        return out
+
+    monkeypatch.setattr(practice, "run_series", fake_series)
+    monkeypatch.setattr(practice, "recordings", lambda lines: [x["record"] for x in lines])
+    monkeypatch.setattr(practice, "fine_tune", fake_fine_tune)
+    guard = (("surge_guard", True),)
+    practice.gip_batch("m0.npz", "narrow-neck-bottle", 2, tmp_path / "b", options=guard)
+    practice.gip_gradual("m0.npz", "narrow-neck-bottle", 2, tmp_path / "g", rounds=1, options=guard)
+    assert len(seen) == 6 and all(s.options == guard for s in seen)
+    assert [p["skill_options"] for p in provenances] == [{"surge_guard": True}] * 2
+
+
+def test_cbmc_practice_surge_guard_practises_with_the_guard(tmp_path, monkeypatch):
+    pytest.importorskip("torch")
+    from cbmc import cli
+    from cbmc.learners.lstm import random_weights, save_weights
+    from cbmc.runner import practice
+
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=4), weights)
+    told = []
+
+    def fake_batch(base, container, pours, out, *args, options=(), **kw):
+        told.append(options)
+        out.mkdir(parents=True, exist_ok=True)
+        return {"mode": "batch", "model": "x"}
+
+    monkeypatch.setattr(practice, "gip_batch", fake_batch)
+    for flag in (["--surge-guard"], []):
+        argv = ["practice", "--container", "narrow-neck-bottle", "--weights", str(weights)]
+        assert cli.main([*argv, "--out", str(tmp_path / "out"), *flag]) == 0
+    assert told == [(("surge_guard", True),), ()]

@@ -277,13 +277,15 @@ def gip_gradual(
     epochs: int | None = None,
     frame: str | None = None,
     executor: str = "process",
+    options: tuple[tuple[str, Any], ...] = (),
 ) -> dict[str, Any]:
-    """Algorithm 1 (gradual fine-tuning), see the module; returns each round's error."""
+    """Algorithm 1 (gradual fine-tuning), see the module; returns each round's error
+    (``options``: the skill's, ``PourSpec``)."""
     out = Path(out)
     model, data, history = str(base), [], []
     for k in range(rounds + 1):
         here = out / f"round-{k}"
-        specs = practice_specs(container, pours, model, here, seed, k * pours, frame)
+        specs = practice_specs(container, pours, model, here, seed, k * pours, frame, options)
         lines = run_series(specs, here / "practice.jsonl", workers, progress, executor)
         error = series_error_ml(lines) if lines else float("inf")
         history.append(
@@ -303,7 +305,13 @@ def gip_gradual(
                 model,
                 data,
                 tuned,
-                {"gip": "gradual", "round": k + 1, "container": container, "seed": seed},
+                {
+                    "gip": "gradual",
+                    "round": k + 1,
+                    "container": container,
+                    "seed": seed,
+                    **_told(options),
+                },
                 epochs=epochs,
                 seed=seed,
             )
