@@ -220,7 +220,7 @@ def series_error_ml(lines: Sequence[dict[str, Any]]) -> float:
     return float(np.mean([abs(line["scale_ml"] - line["v_desired_ml"]) for line in lines]))
 
 
-def _told(options: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
+def _options_provenance(options: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
     """The skill's options for a provenance (none: nothing)."""
     return {"skill_options": dict(options)} if options else {}
 
@@ -250,7 +250,7 @@ def gip_batch(
             base,
             recordings(lines),
             model,
-            {"gip": "batch", "container": container, "seed": seed, **_told(options)},
+            {"gip": "batch", "container": container, "seed": seed, **_options_provenance(options)},
             epochs=epochs,
             seed=seed,
         )
@@ -310,7 +310,7 @@ def gip_gradual(
                     "round": k + 1,
                     "container": container,
                     "seed": seed,
-                    **_told(options),
+                    **_options_provenance(options),
                 },
                 epochs=epochs,
                 seed=seed,
