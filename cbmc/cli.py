@@ -341,6 +341,7 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
         weights=_weights(args.weights),
         frame=args.frame,
         executor=args.executor,
+        surge_guard=args.surge_guard,
     )
     failed = summary["pours_failed_to_run"]
     return _campaign_report(args, "tables.md", failed, "pours", summary["headline"])
@@ -412,6 +413,8 @@ def _evaluate_qmatrix(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
 
+    if args.surge_guard and args.learner != "lstm":
+        raise CbmcError("--surge-guard is for --learner lstm (paper 000's pours)")
     if args.learner == "lstm":
         return _evaluate_lstm(args)
     if args.learner == "svm":
@@ -686,6 +689,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument(
         "--weights", type=arguments.existing_file, help="lstm: M0 weights (default: trained)"
+    )
+    evaluate.add_argument(
+        "--surge-guard",
+        action="store_true",
+        help="lstm: the LSTM's pours and practices with the surge guard "
+        "(cbmc.learners.surge_guard; ours, beyond paper 000; the baselines stay without it)",
     )
     evaluate.add_argument("--workers", type=arguments.count, default=1)
     evaluate.add_argument("--executor", choices=["process", "ray"], default="process")

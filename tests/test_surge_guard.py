@@ -205,3 +205,59 @@ def test_cbmc_practice_surge_guard_practises_with_the_guard(tmp_path, monkeypatc
         argv = ["practice", "--container", "narrow-neck-bottle", "--weights", str(weights)]
         assert cli.main([*argv, "--out", str(tmp_path / "out"), *flag]) == 0
     assert told == [(("surge_guard", True),), ()]
+
+
+def test_the_lstm_campaign_with_the_guard_guards_the_lstm_s_pours_not_the_baselines(
+    tmp_path, monkeypatch, capsys
+):
+    import json
+
+    from cbmc.cli import main
+    from cbmc.learners.lstm import random_weights, save_weights
+    from cbmc.runner.evaluation import pours
+
+    pytest.importorskip("torch")
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=5), weights)
+    specs, practised = [], []
+
+    def fake_series(these, ledger, *args):
+        specs.extend(these)
+        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
+        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
+        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
+
+    def fake_batch(base, container, n, out, *args, options=(), **kw):
+        practised.append(options)
+        return {"mode": "batch", "model": str(base)}
+
+    def fake_gradual(base, container, n, out, *args, options=(), **kw):
+        practised.append(options)
+        return {"mode": "gradual", "rounds": []}
+
+    monkeypatch.setattr(pours, "run_series", fake_series)
+    monkeypatch.setattr(pours, "gip_batch", fake_batch)
+    monkeypatch.setattr(pours, "gip_gradual", fake_gradual)
+    out = tmp_path / "c"
+    argv = ["evaluate", "--learner", "lstm", "--episodes", "1", "--weights", str(weights)]
+    assert main([*argv, "--out", str(out), "--surge-guard"]) == 0
+    guard = (("surge_guard", True),)
+    lstm = [s for s in specs if s.learner == "lstm"]
+    assert lstm and all(s.options == guard for s in lstm)
+    assert all(s.options == () for s in specs if s.learner != "lstm")
+    assert practised == [guard] * 4  # the three batch GiPs and the gradual one
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"]["surge_guard"] is True
+    assert summary["made_by"].endswith("--surge-guard")
+    # the folder does not resume without the guard, nor takes another learner's flag
+    capsys.readouterr()
+    assert main([*argv, "--out", str(out)]) == 2
+    assert "surge_guard" in capsys.readouterr().err
+    assert main(["evaluate", "--learner", "rf", "--surge-guard", "--out", str(out)]) == 2
+    # a campaign written before the option resumes as one without the guard
+    old = tmp_path / "old"
+    old.mkdir()
+    settings = json.loads((out / "campaign.json").read_text())
+    del settings["surge_guard"]
+    (old / "campaign.json").write_text(json.dumps(settings))
+    assert main([*argv, "--out", str(old)]) == 0

@@ -294,10 +294,14 @@ def drop_cut_line(path: Path) -> bool:
     return False
 
 
-def keep_settings(out: Path, settings: dict[str, Any]) -> None:
+def keep_settings(
+    out: Path, settings: dict[str, Any], defaults: dict[str, Any] | None = None
+) -> None:
     """A campaign's ``campaign.json``: written on its first run; a resumed run must bring
     the same settings (``CbmcError`` names the ones that differ; ``CampaignError`` for a file
-    that is empty or not a JSON object)."""
+    that is empty or not a JSON object). ``defaults``: the values of settings added since
+    older campaigns were written, so that those resume (a key missing from the file counts
+    as its default)."""
     path = out / "campaign.json"
     if not path.exists():
         from cbmc.learners.base import atomic_path
@@ -314,6 +318,7 @@ def keep_settings(out: Path, settings: dict[str, Any]) -> None:
             f"{path}: not a campaign's settings (empty, not JSON or not a JSON object); "
             "repair it or choose another --out"
         )
+    before = {**(defaults or {}), **before}
     changed = [k for k in settings if before.get(k) != settings[k]]
     if changed:
         raise CbmcError(

@@ -124,8 +124,10 @@ def pour_specs(
     seed: int,
     weights: str | None,
     frame: str,
+    options: tuple[tuple[str, Any], ...] = (),
 ) -> list[PourSpec]:
-    """``pours`` evaluation pours per container (the same contexts for every model)."""
+    """``pours`` evaluation pours per container (the same contexts for every model;
+    ``options``: the skill's, ``PourSpec``)."""
     return [
         PourSpec(
             f"{name}_{c}_{i:03d}",
@@ -133,6 +135,7 @@ def pour_specs(
             draw_pour_context(c, seed, i, EVAL_STREAM),
             weights,
             frame,
+            options=options,
         )
         for c in containers
         for i in range(pours)
@@ -268,9 +271,13 @@ def evaluate_lstm(
     weights: str | Path | None = None,
     frame: str | Path | None = None,
     executor: str = "process",
+    surge_guard: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``.
-    ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``)."""
+    ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``);
+    ``surge_guard``: the LSTM's pours and practices run with the surge guard
+    (``cbmc.learners.surge_guard``, ours, not paper 000's); the constant-velocity
+    baselines stay the paper's rules, without it."""
     if min(pours, practice, round_pours, epochs, workers) < 1 or rounds < 0:
         raise CbmcError(
             "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1"
@@ -286,27 +293,33 @@ def evaluate_lstm(
         "seed": seed,
         "weights": None if weights is None else str(weights),
         "frame": None if frame is None else str(frame),
+        "surge_guard": surge_guard,
     }
+    options = (("surge_guard", True),) if surge_guard else ()
     frame_path = str(frame or default_frame())
     started = time.perf_counter()
     with campaign_lock(out):
-        keep_settings(out, settings)
+        keep_settings(out, settings, defaults={"surge_guard": False})
         m0 = out / "learners" / "m0.npz"
         if weights is not None:
             m0 = Path(weights)
         elif not m0.exists():
             train_m0(m0, epochs, seed)
         ledger = out / "episodes.jsonl"
-        specs = pour_specs("m0", "lstm", (*SIMILAR, *NOVEL), pours, seed, str(m0), frame_path)
+        specs = pour_specs(
+            "m0", "lstm", (*SIMILAR, *NOVEL), pours, seed, str(m0), frame_path, options
+        )
         for b in BASELINES:
             specs += pour_specs(b, b, BASELINE_CONTAINERS, pours, seed, None, frame_path)
         lines = run_series(specs, ledger, workers, progress, executor)
         gip = {}
-        run = {"frame": frame_path, "executor": executor}
+        run = {"frame": frame_path, "executor": executor, "options": options}
         for c in NOVEL:
             gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress, **run)
             model = gip[c]["model"]
-            specs += pour_specs(f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path)
+            specs += pour_specs(
+                f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path, options
+            )
         lines = run_series(specs, ledger, workers, progress, executor)
         gradual = gip_gradual(
             m0,
@@ -334,6 +347,7 @@ def evaluate_lstm(
         summary = {
             "made_by": (
                 f"cbmc evaluate --learner lstm --episodes {pours} --practice {practice} --out {out}"
+                + (" --surge-guard" if surge_guard else "")
             ),
             "settings": settings,
             "model": str(m0),
