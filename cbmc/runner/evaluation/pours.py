@@ -317,9 +317,7 @@ def evaluate_lstm(
         for c in NOVEL:
             gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress, **run)
             model = gip[c]["model"]
-            specs += pour_specs(
-                f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path, options
-            )
+            specs += pour_specs(f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path, options)
         lines = run_series(specs, ledger, workers, progress, executor)
         gradual = gip_gradual(
             m0,
