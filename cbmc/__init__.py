@@ -20,6 +20,7 @@ from cbmc.motion_frame import (
 from cbmc.qp.backends import available_solvers
 from cbmc.tasks import (
     AxisComponent,
+    JointMargin,
     PointFeature,
     PouringTasks,
     RelativePosition,
@@ -43,6 +44,7 @@ __all__ = [
     "ControllerStatus",
     "KinematicModel",
     "KinematicState",
+    "JointMargin",
     "Observation",
     "PhaseController",
     "PointFeature",

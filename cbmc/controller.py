@@ -38,6 +38,8 @@ from cbmc.kinematics import KinematicModel, KinematicState, Pose
 from cbmc.qp.backends import DEFAULT_SOLVER, QPBackend, SolveOutcome, make_backend
 from cbmc.qp.slack_qp import INF, SlackQP
 from cbmc.task_stack import TaskStack
+from cbmc.tasks.joint_margin import JointMargin
+from cbmc.tasks.task import TaskFunction
 
 logger = logging.getLogger(__name__)
 
@@ -90,6 +92,20 @@ _PROTOCOL = (
     "frame_jacobian",
     "integrate",
 )
+
+
+def _trailing_joint_rows(
+    tasks: Sequence[TaskFunction], rows: Sequence[slice]
+) -> list[tuple[JointMargin, slice]] | None:
+    """The ``JointMargin`` tasks (with their rows) that end the phase's rows, or None if one
+    comes before another kind of task (the fused path takes joint rows only at the end)."""
+    joints = []
+    for task, span in zip(tasks, rows, strict=True):
+        if isinstance(task, JointMargin):
+            joints.append((task, span))
+        elif joints:
+            return None
+    return joints
 
 
 def _all_finite(vector: np.ndarray) -> bool:
@@ -145,8 +161,9 @@ class PhaseController:
     solver_options, fallback_options: passed to the backends (e.g. OSQP settings).
     fused: evaluate the task rows, bounds and guard in one compiled pass (``FusedRows``,
         ``cycle_kernels``) when every row is a world component of points on one model
-        frame (paper 002's rows are); False (or rows of another kind) keeps the per-row
-        NumPy path: the same QP to rounding (tests/test_fused_rows.py), easier to step through.
+        frame (paper 002's rows are), ``JointMargin`` rows allowed after them (filled in
+        NumPy); False (or rows of another kind) keeps the per-row NumPy path: the same QP
+        to rounding (tests/test_fused_rows.py), easier to step through.
         ``fused_rows`` is the plan in use, or None.
     """
 
@@ -230,8 +247,12 @@ class PhaseController:
 
         self._state = KinematicState(model)
         self.fused_rows: FusedRows | None = None
-        if fused:
-            self.fused_rows = FusedRows.build([c.task for c in self.constraints], model)
+        tasks = [c.task for c in self.constraints]
+        joints = _trailing_joint_rows(tasks, self._stack.rows)
+        self._joint_rows = joints or []
+        """(task, rows) of the ``JointMargin`` rows after the fused ones, filled in NumPy."""
+        if fused and joints is not None:
+            self.fused_rows = FusedRows.build(tasks[: len(tasks) - len(joints)], model)
         if self.fused_rows is not None:
             self._kernel_rows, self._kernel_guard = cycle_kernels.kernels()
         self._hard_components = np.asarray(hard_rows, dtype=np.int64)  # of each hard row
@@ -561,6 +582,12 @@ class PhaseController:
                     ControllerStatus.INVALID_OBSERVATION,
                     f"pose of frame {fused.world_frames[code - 1]!r} contains NaN or inf",
                 )
+            for task, rows in self._joint_rows:  # eqs. 17-18 for the joint rows
+                e, jac = task.values(q)
+                self._e[rows] = e
+                qp.J[rows] = jac
+                np.subtract(self._task[:2, rows], e, out=qp.task[:, rows])
+                qp.task[:, rows] *= self._task[2, rows]
 
         s, outcome = self.backend.solve()
         if outcome is not SolveOutcome.SOLVED and self.fallback is not None:

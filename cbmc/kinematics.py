@@ -90,10 +90,13 @@ class KinematicState:
         self._world: Mapping[str, Pose] = {}
         self.memo: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         """Per-cycle results keyed by ``id(task)``; cleared by ``set``."""
+        self.q = np.zeros(model.nq)
+        """This cycle's configuration (``set``), for tasks on the joints themselves."""
 
     def set(self, q: np.ndarray, world_frames: Mapping[str, Pose]) -> None:
         """Start a new cycle at configuration q with these uncontrolled frame poses."""
         self.model.update(q)
+        self.q = q
         self._world = world_frames
         self.memo.clear()
 

@@ -4,7 +4,9 @@ Points ``<object>.<frame>`` become point features: on the controlled object they
 the model frame that carries the object's origin (``controlled_frame``, by default the
 object's name); on any other object they are fixed in the observation frame named after that
 object, whose pose the plant reports each cycle. Only constraints with ``controlled: true``
-become QP rows; the phase's velocity limits become hard rows on the controlled origin frame.
+become QP rows, a phase's ``joint-margin`` rows after its others (``PhaseController``'s fused
+path takes them there); the phase's velocity limits become hard rows on the controlled origin
+frame.
 """
 
 from __future__ import annotations
@@ -22,12 +24,13 @@ from cbmc.motion_frame.spec import (
     ContainerGeometry,
     Cylinder,
     HeldContainer,
+    JointMarginMeasure,
     MotionFrame,
     ObjectSpec,
     PhaseSpec,
 )
 from cbmc.qp.backends import DEFAULT_SOLVER
-from cbmc.tasks import AxisComponent, PointFeature, RelativePosition
+from cbmc.tasks import AxisComponent, JointMargin, PointFeature, RelativePosition
 
 
 @dataclass(frozen=True)
@@ -148,18 +151,40 @@ def compile_motion_frame(
         obj = frame.object(ref.split(".", 1)[0])
         return origin if obj.controlled else obj.name  # frames share their object's axes
 
+    joints: list[JointMargin] = []
+
+    def joint_margin(name: str) -> JointMargin:
+        if not joints:
+            limits = model.position_limits
+            if limits is None or model.nq != model.nv:
+                raise ConfigurationError(
+                    f"{frame.source or 'the motion frame'}: constraint {name!r} measures the "
+                    "joints' margin to their limits, but the model has no joint position "
+                    "limits (1-dof joints with limits: nq == nv)"
+                )
+            try:
+                joints.append(JointMargin(tuple(limits[0]), tuple(limits[1])))
+            except ConfigurationError as exc:
+                raise ConfigurationError(f"{frame.source or 'the motion frame'}: {exc}") from None
+        return joints[0]
+
     compiled = []
     for phase in frame.phases:
-        constraints = []
+        constraints, joint_rows = [], []
         for c in phase.constraints:
             if not c.controlled:
+                continue
+            lower, upper = c.bounds.value  # type: ignore[misc]
+            if isinstance(c.measure, JointMarginMeasure):  # after the others: the fused path
+                task = joint_margin(c.name)
+                joint_rows.append(TaskConstraint(task, lower, upper, c.weight, c.gain, c.name))
                 continue
             key = (c.measure.point, c.measure.relative_to)
             if key not in vectors:
                 vectors[key] = RelativePosition(point(key[0]), point(key[1]))
             task = AxisComponent(vectors[key], c.measure.axis, axis_frame(c.measure.axis_frame))
-            lower, upper = c.bounds.value  # type: ignore[misc]
             constraints.append(TaskConstraint(task, lower, upper, c.weight, c.gain, c.name))
+        constraints += joint_rows
         v = {key: param.value for key, param in phase.velocity.items()}
         limits = VelocityLimits(
             origin,

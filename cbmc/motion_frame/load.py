@@ -26,6 +26,7 @@ from cbmc.motion_frame.spec import (
     GAIN,
     HEIGHT,
     LENGTH,
+    MEASURE_KINDS,
     POSITION,
     RESERVED_NAMES,
     SPEED_TOLERANCE,
@@ -40,7 +41,9 @@ from cbmc.motion_frame.spec import (
     Cylinder,
     EndSpec,
     FrameSpec,
+    JointMarginMeasure,
     Limit,
+    Measure,
     MotionFrame,
     ObjectSpec,
     Param,
@@ -692,7 +695,10 @@ def _read_constraint(
 
 def _read_measure(
     r: _Reader, node: yaml.Node, where: str, objects: list[ObjectSpec] | None
-) -> RelativePositionMeasure | None:
+) -> Measure | None:
+    if _scalar_key(node, "kind") == JointMarginMeasure.kind:
+        keys = r.mapping(node, f"{where} measure", ("kind",), ())
+        return None if keys is None else JointMarginMeasure()
     keys = r.mapping(
         node, f"{where} measure", ("kind", "point", "relative-to", "axis"), ("axis-frame",)
     )
@@ -705,7 +711,7 @@ def _read_measure(
             r.problem(
                 keys["kind"],
                 f"{where}: unknown measure kind {kind!r}",
-                f"kinds: {RelativePositionMeasure.kind}",
+                f"kinds: {', '.join(MEASURE_KINDS)}",
             )
             ok = False
     points = {}
@@ -720,6 +726,16 @@ def _read_measure(
     return RelativePositionMeasure(
         points["point"], points["relative-to"], axis, points.get("axis-frame", "world")
     )
+
+
+def _scalar_key(node: yaml.Node, key: str) -> str | None:
+    """The text of a mapping's scalar value under ``key``, or None."""
+    if not isinstance(node, yaml.MappingNode):
+        return None
+    for k, v in node.value:
+        if isinstance(k, yaml.ScalarNode) and k.value == key and isinstance(v, yaml.ScalarNode):
+            return v.value
+    return None
 
 
 def _read_point(

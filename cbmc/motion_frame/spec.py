@@ -293,9 +293,21 @@ class RelativePositionMeasure:
 
 
 @dataclass(frozen=True)
+class JointMarginMeasure:
+    """e_i = each joint's distance to its nearer position limit [rad] (``cbmc.tasks.
+    JointMargin``; ours, beyond paper 002): one row per joint of the controlled model."""
+
+    kind = "joint-margin"
+
+
+Measure = RelativePositionMeasure | JointMarginMeasure
+MEASURE_KINDS = (RelativePositionMeasure.kind, JointMarginMeasure.kind)
+
+
+@dataclass(frozen=True)
 class ConstraintSpec:
     name: str
-    measure: RelativePositionMeasure
+    measure: Measure
     bounds: Param
     weight: float = 1.0
     gain: float = 1.0

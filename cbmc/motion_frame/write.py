@@ -13,6 +13,7 @@ from cbmc.motion_frame.spec import (
     Cylinder,
     MotionFrame,
     Param,
+    RelativePositionMeasure,
 )
 
 
@@ -50,14 +51,17 @@ def to_document(frame: MotionFrame) -> dict[str, Any]:
         constraints = []
         for c in phase.constraints:
             m = c.measure
-            measure: dict[str, Any] = {
-                "kind": m.kind,
-                "point": m.point,
-                "relative-to": m.relative_to,
-                "axis": m.axis if isinstance(m.axis, str) else list(m.axis),
-            }
-            if m.axis_frame != "world":
-                measure["axis-frame"] = m.axis_frame
+            measure: dict[str, Any] = {"kind": m.kind}
+            if isinstance(m, RelativePositionMeasure):
+                measure.update(
+                    {
+                        "point": m.point,
+                        "relative-to": m.relative_to,
+                        "axis": m.axis if isinstance(m.axis, str) else list(m.axis),
+                    }
+                )
+                if m.axis_frame != "world":
+                    measure["axis-frame"] = m.axis_frame
             entry = {"name": c.name, "measure": measure, "bounds": _param(c.bounds)}
             if c.weight != 1.0:
                 entry["weight"] = c.weight

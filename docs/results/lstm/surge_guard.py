@@ -13,7 +13,8 @@ committed campaign's contexts, and where its limit comes from.
    the paper's fine-tuning; under ``gip/<container>/``), then the fine-tuned model with the
    guard pours the campaign's contexts (``gip-<container>_...``, as the campaign names them).
 4. ``against-no-guard.json``: each pour beside the same pour of the committed campaign
-   (``episodes.jsonl.gz``, no guard): ``low_pour.py --against``.
+   (``episodes.jsonl.gz``, no guard; ``--against`` another ledger): ``low_pour.py
+   --against``. ``--frame``: another motion frame for the pours (``reach/``).
 
     python docs/results/lstm/surge_guard.py docs/results/lstm/surge/narrow-neck-bottle \
         --containers narrow-neck-bottle --gip 12 --workers 2
@@ -75,13 +76,19 @@ def main() -> None:
     parser.add_argument("--pours", type=int, default=POURS)
     parser.add_argument("--gip", type=int, default=0, help="practices per container for GiP")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--frame", help="the pours' motion frame (default: pour-stream.yaml)")
+    parser.add_argument(
+        "--against",
+        default=str(HERE / "episodes.jsonl.gz"),
+        help="the ledger each pour is set beside (default: the committed campaign's)",
+    )
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     made_by = "docs/results/lstm/surge_guard.py (step 1, whatever OUT)"
     outflow = {"made_by": made_by, **demo_outflow()}
     (out / "demo-outflow.json").write_text(json.dumps(outflow, indent=1) + "\n", encoding="utf-8")
-    containers, frame = args.containers.split(","), str(default_frame())
+    containers, frame = args.containers.split(","), str(args.frame or default_frame())
     specs = [
         replace(s, options=GUARD)
         for s in pour_specs("m0", "lstm", containers, args.pours, SEED, str(M0), frame)
@@ -100,7 +107,7 @@ def main() -> None:
             str(out / "episodes.jsonl"),
             str(out / "against-no-guard.json"),
             "--against",
-            str(HERE / "episodes.jsonl.gz"),
+            args.against,
         ],
         check=True,
     )
