@@ -2,7 +2,9 @@
 
 A cycle is ``PhaseController.compute``: kinematics update + task Jacobians (six rows: the
 world components of e1 and e3) + QP update + solve + the hard-limit guard, on the fused path
-(the default) and, as ``<solver>:per-row``, on the per-row NumPy path. Every solver
+(the default) and, as ``<solver>:per-row``, on the per-row NumPy path; ``daqp:joint-margin``
+adds seven joint-margin rows (``cbmc.tasks.JointMargin``) to the fused path (another QP:
+its commands differ from the others by what the rows ask). Every solver
 replays the same recorded closed-loop observation sequence (the arm converging from several
 starts), so warm starts see realistic cycle-to-cycle changes and all solvers see the same
 inputs. Rounds alternate the solvers to spread machine noise. ``set_bounds_us`` is the
@@ -23,7 +25,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cbmc import Observation, PhaseController, Pose, PouringTasks, TaskConstraint, VelocityLimits
+from cbmc import (
+    JointMargin,
+    Observation,
+    PhaseController,
+    Pose,
+    PouringTasks,
+    TaskConstraint,
+    VelocityLimits,
+)
 from cbmc.qp import DEFAULT_SOLVER, QPBackend, SolveOutcome
 from cbmc.robots import PinocchioArm, load_arm
 from cbmc.robots.containers import container
@@ -38,7 +48,11 @@ MAKER = Pose(np.eye(3), np.array([0.5, 0.1, 0.25]))
 CUP_H = container("paper002-cup").height_m  # paper 002's cup [m]
 
 
-def phase1(arm: PinocchioArm, solver: str, fused: bool = True) -> PhaseController:
+def phase1(
+    arm: PinocchioArm, solver: str, fused: bool = True, margin: bool = False
+) -> PhaseController:
+    """Phase 1's six rows; with ``margin``, seven joint-margin rows after them (0.3 rad,
+    weight 0.1: as docs/results/lstm/reach/pour-stream-margin.yaml's)."""
     tasks = PouringTasks.build("cup", "maker", CUP_H)
     lower = [-0.01, -0.01, 0.20, -0.005, -0.005, 0.105]
     upper = [0.01, 0.01, 0.22, 0.005, 0.005, CUP_H]
@@ -46,6 +60,9 @@ def phase1(arm: PinocchioArm, solver: str, fused: bool = True) -> PhaseControlle
     constraints = [
         TaskConstraint(task, lo, hi) for task, lo, hi in zip(rows, lower, upper, strict=True)
     ]
+    if margin:
+        joints = JointMargin(*(tuple(limit) for limit in arm.position_limits))
+        constraints.append(TaskConstraint(joints, 0.3, 10.0, weight=0.1))
     limits = VelocityLimits("cup", (-0.5, 0.5), (-1.0, 1.0))
     return PhaseController(arm, constraints, limits, solver=solver, fused=fused)
 
@@ -71,9 +88,11 @@ def record_observations(
 def time_solver(
     arm: PinocchioArm, variant: str, observations: list[Observation]
 ) -> tuple[np.ndarray, list]:
-    """``variant``: a solver name, or ``<solver>:per-row`` for the per-row NumPy path."""
-    solver = variant.removesuffix(":per-row")
-    controller = phase1(arm, solver, fused=solver == variant)
+    """``variant``: a solver name, ``<solver>:per-row`` for the per-row NumPy path, or
+    ``<solver>:joint-margin`` with the joint-margin rows (fused path)."""
+    solver = variant.removesuffix(":per-row").removesuffix(":joint-margin")
+    fused, margin = not variant.endswith(":per-row"), variant.endswith(":joint-margin")
+    controller = phase1(arm, solver, fused=fused, margin=margin)
     seconds = np.empty(len(observations))
     commands = []
     for i, observation in enumerate(observations):
@@ -95,9 +114,9 @@ class _ZeroBackend(QPBackend):
 
 
 def controller_overhead_us(
-    arm: PinocchioArm, observations: list[Observation], fused: bool = True
+    arm: PinocchioArm, observations: list[Observation], fused: bool = True, margin: bool = False
 ) -> float:
-    controller = phase1(arm, "daqp", fused)
+    controller = phase1(arm, "daqp", fused, margin)
     controller.backend = _ZeroBackend(controller.qp)
     seconds = []
     for observation in observations:
@@ -152,7 +171,7 @@ def main() -> None:
     arm = load_arm("panda")
     arm.add_frame("cup", "tool", (0.0, 0.0, 0.05))
     observations, reference = record_observations(arm, args.cycles)
-    solvers = ["osqp", "daqp", "proxqp", "daqp:per-row", "osqp:per-row"]
+    solvers = ["osqp", "daqp", "proxqp", "daqp:per-row", "osqp:per-row", "daqp:joint-margin"]
     samples: dict[str, list[np.ndarray]] = {name: [] for name in solvers}
     errors: dict[str, float] = {}
     for round_index in range(args.rounds):
@@ -179,6 +198,9 @@ def main() -> None:
         "controller_without_solver_median_us": controller_overhead_us(arm, observations),
         "controller_without_solver_per_row_median_us": controller_overhead_us(
             arm, observations, fused=False
+        ),
+        "controller_without_solver_joint_margin_median_us": controller_overhead_us(
+            arm, observations, margin=True
         ),
         **bound_write_us(arm),
         "machine": f"{platform.machine()} {platform.python_implementation()} "

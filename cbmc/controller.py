@@ -248,13 +248,19 @@ class PhaseController:
         self._state = KinematicState(model)
         self.fused_rows: FusedRows | None = None
         tasks = [c.task for c in self.constraints]
+        for task in tasks:
+            if isinstance(task, JointMargin) and task.dim != m:
+                raise ConfigurationError(
+                    f"a joint margin of {task.dim} joints on a model of {m}; "
+                    "give one limit pair per joint (model.position_limits)"
+                )
         joints = _trailing_joint_rows(tasks, self._stack.rows)
         self._joint_rows = joints or []
         """(task, rows) of the ``JointMargin`` rows after the fused ones, filled in NumPy."""
         if fused and joints is not None:
             self.fused_rows = FusedRows.build(tasks[: len(tasks) - len(joints)], model)
         if self.fused_rows is not None:
-            self._kernel_rows, self._kernel_guard = cycle_kernels.kernels()
+            self._kernel_rows, self._kernel_guard, self._kernel_joints = cycle_kernels.kernels()
         self._hard_components = np.asarray(hard_rows, dtype=np.int64)  # of each hard row
         # the hard rows' Jacobian is the rows' own frame's unless the limits name another
         self._limits_frame = (
@@ -582,12 +588,17 @@ class PhaseController:
                     ControllerStatus.INVALID_OBSERVATION,
                     f"pose of frame {fused.world_frames[code - 1]!r} contains NaN or inf",
                 )
-            for task, rows in self._joint_rows:  # eqs. 17-18 for the joint rows
-                e, jac = task.values(q)
-                self._e[rows] = e
-                qp.J[rows] = jac
-                np.subtract(self._task[:2, rows], e, out=qp.task[:, rows])
-                qp.task[:, rows] *= self._task[2, rows]
+            for task, rows in self._joint_rows:  # e, J and eqs. 17-18 for the joint rows
+                self._kernel_joints(
+                    q,
+                    task.lower_array,
+                    task.upper_array,
+                    rows.start,
+                    qp.k,
+                    self._task,
+                    qp.A,
+                    qp.bounds,
+                )
 
         s, outcome = self.backend.solve()
         if outcome is not SolveOutcome.SOLVED and self.fallback is not None:

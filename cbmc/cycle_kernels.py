@@ -16,21 +16,23 @@ from collections.abc import Callable
 
 import numpy as np
 
-_KERNELS: tuple[Callable[..., int], Callable[..., bool]] | None = None
+Kernels = tuple[Callable[..., int], Callable[..., bool], Callable[..., None]]
+_KERNELS: Kernels | None = None
 _COMPILED = False
 
 
-def kernels() -> tuple[Callable[..., int], Callable[..., bool]]:
-    """(fused_rows, guard), compiled by numba if it is installed (once per process)."""
+def kernels() -> Kernels:
+    """(fused_rows, guard, joint_margin_rows), compiled by numba if it is installed (once
+    per process)."""
     global _KERNELS, _COMPILED
     if _KERNELS is None:
         try:
             import numba
         except ImportError:  # pragma: no cover - numba is a dependency: Python kernels, slow
-            _KERNELS = (fused_rows, guard)
+            _KERNELS = (fused_rows, guard, joint_margin_rows)
         else:
             jit = numba.njit(cache=True, nogil=True)
-            _KERNELS = (jit(fused_rows), jit(guard))
+            _KERNELS = (jit(fused_rows), jit(guard), jit(joint_margin_rows))
             _COMPILED = numba.config.DISABLE_JIT == 0
     return _KERNELS
 
@@ -122,6 +124,36 @@ def fused_rows(
             upper = min(box_limits[1, j] - t, box_limits[3, j])
             bounds[1, j] = max(upper, 0.0)
     return 0
+
+
+def joint_margin_rows(
+    q: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    first: int,
+    k: int,
+    task: np.ndarray,
+    a_matrix: np.ndarray,
+    bounds: np.ndarray,
+) -> None:
+    """Fill the task rows ``first .. first + m`` with each joint's distance to its nearer
+    limit (``cbmc.tasks.JointMargin``, the same formula): e, J (a signed unit row) and the
+    task bounds (g - e) * gain; ``k`` hard rows come before the task rows in A."""
+    m = q.shape[0]
+    for j in range(m):
+        i = first + j
+        if q[j] > 0.5 * (lower[j] + upper[j]):
+            value, sign = upper[j] - q[j], -1.0
+        else:
+            value, sign = q[j] - lower[j], 1.0
+        task[3, i] = value
+        row = k + i
+        for c in range(m):
+            a_matrix[row, c] = 0.0
+        a_matrix[row, j] = sign
+        gain = task[2, i]
+        bounds[0, m + k + i] = (task[0, i] - value) * gain
+        bounds[1, m + k + i] = (task[1, i] - value) * gain
 
 
 def guard(s: np.ndarray, bounds: np.ndarray, a_matrix: np.ndarray, k: int, out: np.ndarray) -> bool:

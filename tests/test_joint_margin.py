@@ -188,3 +188,9 @@ def test_the_json_schema_takes_the_joint_margin_measure_and_refuses_extra_keys()
     bad = margin_frame(MARGIN_ROW.replace("{kind: joint-margin}", "{kind: joint-margin, axis: x}"))
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(yaml.safe_load(bad), schema)
+
+
+def test_a_joint_margin_of_another_arm_is_refused(panda):
+    task = JointMargin((-1.0,) * 6, (1.0,) * 6)
+    with pytest.raises(ConfigurationError, match="a joint margin of 6 joints on a model of 7"):
+        PhaseController(panda, [TaskConstraint(task, 0.3, 10.0)])

@@ -6,7 +6,8 @@
 Bounded below (``bounds: [margin, ...]``, slack-relaxed like any task row), it keeps the
 joints a margin off their limits while the other rows allow it, so the QP's min-norm path
 does not drive the wrist into its hard limits and stall there (where a pose further along
-exists with the joints elsewhere). e is continuous; J switches sign only at a joint's mid
+exists with the joints elsewhere). The fused cycle evaluates the same formula in
+``cycle_kernels.joint_margin_rows``. e is continuous; J switches sign only at a joint's mid
 range, where e is largest and a margin bound is inactive. The hard joint-limit box
 (``PhaseController``) stays as it is: this row only asks to stay clear of it early.
 """
@@ -29,8 +30,8 @@ class JointMargin(TaskFunction):
 
     lower: tuple[float, ...]
     upper: tuple[float, ...]
-    _lower: np.ndarray = field(init=False, repr=False, compare=False)
-    _upper: np.ndarray = field(init=False, repr=False, compare=False)
+    lower_array: np.ndarray = field(init=False, repr=False, compare=False)
+    upper_array: np.ndarray = field(init=False, repr=False, compare=False)
     _middle: np.ndarray = field(init=False, repr=False, compare=False)
     _jacobian: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -51,8 +52,8 @@ class JointMargin(TaskFunction):
             )
         object.__setattr__(self, "lower", tuple(lower.tolist()))
         object.__setattr__(self, "upper", tuple(upper.tolist()))
-        object.__setattr__(self, "_lower", lower)
-        object.__setattr__(self, "_upper", upper)
+        object.__setattr__(self, "lower_array", lower)
+        object.__setattr__(self, "upper_array", upper)
         object.__setattr__(self, "_middle", 0.5 * (lower + upper))
         object.__setattr__(self, "_jacobian", np.zeros((lower.size, lower.size)))
 
@@ -66,10 +67,12 @@ class JointMargin(TaskFunction):
     def values(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(e, J) at joint positions ``q`` [rad]; J is this task's buffer, rewritten on the
         next call (callers copy what they keep)."""
-        if q.shape != self._lower.shape:
-            raise ValueError(f"joint margin: q has shape {q.shape}, expected {self._lower.shape}")
+        if q.shape != self.lower_array.shape:
+            raise ValueError(
+                f"joint margin: q has shape {q.shape}, expected {self.lower_array.shape}"
+            )
         upper_half = q > self._middle
-        e = np.where(upper_half, self._upper - q, q - self._lower)
+        e = np.where(upper_half, self.upper_array - q, q - self.lower_array)
         np.fill_diagonal(self._jacobian, np.where(upper_half, -1.0, 1.0))
         return e, self._jacobian
 
