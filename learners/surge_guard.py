@@ -9,9 +9,12 @@ wrist F/T: sensors only) at the skill's rate. Once the outflow over ``window_s``
 read as weight lost; nothing pours there), it caps the tilt at the tilt of that moment
 less ``margin_rad``, and every command after is ``min(omega, gain_1_s * (cap - tilt))``:
 the cup goes back under the cap at once and the rule pours on below it. The guard re-arms
-once the outflow has fallen under half the limit; armed, the cap rises by ``creep_rad_s``
-(with less liquid left the container can go further before it surges again: a cap that
-stayed would stop the pour short), and a later surge lowers it again. What it returns is
+once the outflow has fallen under half the limit with the cup back under the cap (while it
+still tilts back, what flows is the first surge's: re-armed on a dip of the noisy weighing
+there, it lowered the cap again and again, 5 degrees a time, in 0.25 s steps); armed,
+the cap rises by ``creep_rad_s`` (with less liquid left the container can go further
+before it surges again: a cap that stayed would stop the pour short), and a later surge
+lowers it again. What it returns is
 a tilt rate, so it becomes bounds through the QP like the rule's own.
 """
 
@@ -100,8 +103,8 @@ class SurgeGuard:
             self.cap_rad = cap if self.cap_rad is None else min(self.cap_rad, cap)
             self.surges.append({"time_s": now, "tilt_rad": tilt_rad, "outflow_ml_s": flow})
             self._armed = False
-        elif not self._armed and flow < 0.5 * self.limit_ml_s:
-            self._armed = True
+        elif not self._armed and flow < 0.5 * self.limit_ml_s and tilt_rad <= self.cap_rad:
+            self._armed = True  # (the flow while it still tilts back is the old surge's)
         if self.cap_rad is None:
             return omega_rad_s
         return min(omega_rad_s, self.gain_1_s * (self.cap_rad - tilt_rad))

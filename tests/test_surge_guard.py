@@ -261,3 +261,16 @@ def test_the_lstm_campaign_with_the_guard_guards_the_lstm_s_pours_not_the_baseli
     del settings["surge_guard"]
     (old / "campaign.json").write_text(json.dumps(settings))
     assert main([*argv, "--out", str(old)]) == 0
+
+
+def test_the_flow_while_the_cup_still_tilts_back_does_not_lower_the_cap_again():
+    """After a surge at 92 degrees (cap 87) the weighing dips and the outflow reads high
+    again at 89: that is the first surge's flow, the cap stays. Back under the cap and the
+    outflow low, the guard re-arms, and a new surge there lowers the cap."""
+    guard = SurgeGuard(margin_rad=math.radians(5.0), creep_rad_s=math.radians(1.0))
+    stretches = [(1.0, 30.0, 85.0), (0.5, 300.0, 92.0), (0.3, 0.0, 89.0), (0.3, 300.0, 88.0)]
+    _pour(guard, stretches)
+    assert len(guard.surges) == 1 and guard.cap_rad == pytest.approx(math.radians(87.0), abs=1e-3)
+    _pour(guard, [*stretches, (0.5, 0.0, 86.0), (0.3, 300.0, 86.5)])
+    assert [round(math.degrees(s["tilt_rad"]), 1) for s in guard.surges] == [92.0, 86.5]
+    assert guard.cap_rad == pytest.approx(math.radians(81.5), abs=math.radians(0.2))
