@@ -1,10 +1,7 @@
 """The compiled parts of one control cycle: the fused task rows and the hard-limit guard.
 
-Two loops over a few dozen numbers each, written here in plain Python and compiled by numba on
-first use (``kernels()``: numba is imported then, not with cbmc; ``cache=True``: the first use
-on a machine compiles them, ~1 s, later processes load the cache). Without numba they run as
-the plain Python below, which is slow; ``compiled()`` says which. ``NUMBA_DISABLE_JIT=1`` runs
-the Python versions on purpose (to step through them in a debugger). The maths is in
+Loops over a few dozen numbers each, written here in plain Python and compiled by numba on
+first use (``kernels()``, ``cbmc.compiled``); ``compiled()`` says whether they are. The maths is in
 ``cbmc.fused_rows``; ``PhaseController(fused=False)`` is the per-row NumPy path that computes
 the same command without these kernels.
 """
@@ -16,6 +13,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from cbmc.compiled import compile_kernels
+
 Kernels = tuple[Callable[..., int], Callable[..., bool], Callable[..., None]]
 _KERNELS: Kernels | None = None
 _COMPILED = False
@@ -26,14 +25,8 @@ def kernels() -> Kernels:
     per process)."""
     global _KERNELS, _COMPILED
     if _KERNELS is None:
-        try:
-            import numba
-        except ImportError:  # pragma: no cover - numba is a dependency: Python kernels, slow
-            _KERNELS = (fused_rows, guard, joint_margin_rows)
-        else:
-            jit = numba.njit(cache=True, nogil=True)
-            _KERNELS = (jit(fused_rows), jit(guard), jit(joint_margin_rows))
-            _COMPILED = numba.config.DISABLE_JIT == 0
+        functions, _COMPILED = compile_kernels(fused_rows, guard, joint_margin_rows)
+        _KERNELS = (functions[0], functions[1], functions[2])
     return _KERNELS
 
 

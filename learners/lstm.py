@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from cbmc.compiled import compile_kernels
 from cbmc.learners.base import atomic_path
 
 INPUTS = ("tilt_rad", "scale_ml", "h_m", "kappa_1_m", "v_initial_ml", "v_desired_ml")
@@ -105,12 +106,51 @@ def run_sequence(weights: PeepholeWeights, x: np.ndarray) -> np.ndarray:
     return out
 
 
+def peephole_step(
+    wu: np.ndarray,
+    b: np.ndarray,
+    p_if: np.ndarray,
+    p_o: np.ndarray,
+    w_out: np.ndarray,
+    b_out: float,
+    xy: np.ndarray,
+    z: np.ndarray,
+    c: np.ndarray,
+) -> float:
+    """One step of ``PeepholeCell`` in place (compiled by numba: ``cbmc.compiled``): xy =
+    [x_t; y_{t-1}] -> [x_t; y_t], c = c_{t-1} -> c_t, z scratch (4h); returns omega_t.
+    ``wu``, ``b`` hold the halved sigmoid rows, ``p_if`` (2, h) and ``p_o`` (h,) the halved
+    peepholes, ``w_out``, ``b_out`` the output scaled to rad/s (see ``PeepholeCell``)."""
+    h = c.shape[0]
+    n = xy.shape[0]
+    d = n - h
+    for r in range(4 * h):  # [W U] [x_t; y_{t-1}] + b: every row before y is written
+        total = b[r]
+        for k in range(n):
+            total += wu[r, k] * xy[k]
+        z[r] = total
+    omega = b_out
+    for j in range(h):
+        i = 0.5 * (1.0 + math.tanh(z[j] + p_if[0, j] * c[j]))  # peepholes on c_{t-1}
+        f = 0.5 * (1.0 + math.tanh(z[h + j] + p_if[1, j] * c[j]))
+        cj = f * c[j] + i * math.tanh(z[2 * h + j])
+        o = 0.5 * (1.0 + math.tanh(z[3 * h + j] + p_o[j] * cj))  # the o peephole on c_t
+        y = o * math.tanh(cj)
+        c[j] = cj
+        xy[d + j] = y
+        omega += w_out[j] * y
+    return omega
+
+
+_STEP: list[Any] = []  # peephole_step compiled, once per process
+
+
 class PeepholeCell:
     """The network stepped one sample at a time on raw inputs, for the control loop: the
     standardisation folded into the first layer, [W U] as one matrix, the sigmoid gates'
     halving (sigmoid(z) = (1 + tanh(z / 2)) / 2) folded into their rows and peepholes (a
-    power of two: the same values), buffers and their views made once and written in
-    place. ``reset()`` zeroes the state; ``step(x)`` returns omega [rad/s]."""
+    power of two: the same values), one compiled loop (``peephole_step``) over buffers made
+    once. ``reset()`` zeroes the state; ``step(x)`` returns omega [rad/s]."""
 
     def __init__(self, weights: PeepholeWeights) -> None:
         d, h = weights.w.shape[1], weights.hidden
@@ -119,44 +159,37 @@ class PeepholeCell:
         half[2 * h : 3 * h] = 1.0  # g is a tanh; i, f, o are sigmoids
         self._wu = np.ascontiguousarray(np.hstack([w, weights.u]) * half[:, None])
         self._b = (weights.b - w @ weights.x_mean) * half
-        self._p_if = 0.5 * weights.p[:2]
-        self._p_o = 0.5 * weights.p[2]
-        self._w_out = weights.omega_scale_rad_s * weights.w_out
-        self._b_out = weights.omega_scale_rad_s * weights.b_out
+        self._p_if = np.ascontiguousarray(0.5 * weights.p[:2])
+        self._p_o = np.ascontiguousarray(0.5 * weights.p[2])
+        self._w_out = np.ascontiguousarray(weights.omega_scale_rad_s * weights.w_out)
+        self._b_out = float(weights.omega_scale_rad_s * weights.b_out)
         self._xy = np.zeros(d + h)
         self._z = np.zeros(4 * h)
         self._c = np.zeros(h)
-        self._tmp = np.zeros(h)
-        z = self._z
-        self._x, self._y = self._xy[:d], self._xy[d:]
-        self._if, self._ifg = z[: 2 * h], z[: 3 * h]
-        self._if_rows = z[: 2 * h].reshape(2, h)
-        self._i, self._f, self._g, self._o = z[:h], z[h : 2 * h], z[2 * h : 3 * h], z[3 * h :]
+        self._x = self._xy[:d]
+        if not _STEP:
+            _STEP.extend(compile_kernels(peephole_step)[0])
+        self._step = _STEP[0]
 
     def reset(self) -> None:
-        self._y[:] = 0.0
+        self._xy[self._x.shape[0] :] = 0.0
         self._c[:] = 0.0
 
     def step(self, x: list[float] | np.ndarray) -> float:
-        z, c, o, gates = self._z, self._c, self._o, self._if
         self._x[:] = x
-        np.dot(self._wu, self._xy, out=z)
-        z += self._b
-        self._if_rows += self._p_if * c  # the i, f peepholes on c_{t-1}
-        np.tanh(self._ifg, out=self._ifg)  # i, f halved: tanh(z / 2); g
-        gates += 1.0
-        gates *= 0.5
-        c *= self._f
-        np.multiply(self._i, self._g, out=self._tmp)
-        c += self._tmp
-        o += self._p_o * c  # the o peephole on c_t
-        np.tanh(o, out=o)
-        o += 1.0
-        o *= 0.5
-        y = self._y
-        np.tanh(c, out=y)
-        y *= o
-        return float(self._w_out @ y) + self._b_out
+        return float(
+            self._step(
+                self._wu,
+                self._b,
+                self._p_if,
+                self._p_o,
+                self._w_out,
+                self._b_out,
+                self._xy,
+                self._z,
+                self._c,
+            )
+        )
 
 
 def save_weights(weights: PeepholeWeights, path: str | Path) -> None:
