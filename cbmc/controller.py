@@ -161,9 +161,10 @@ class PhaseController:
     solver_options, fallback_options: passed to the backends (e.g. OSQP settings).
     fused: evaluate the task rows, bounds and guard in one compiled pass (``FusedRows``,
         ``cycle_kernels``) when every row is a world component of points on one model
-        frame (paper 002's rows are), ``JointMargin`` rows allowed after them (filled in
-        NumPy); False (or rows of another kind) keeps the per-row NumPy path: the same QP
-        to rounding (tests/test_fused_rows.py), easier to step through.
+        frame (paper 002's rows are), ``JointMargin`` rows allowed after them (filled by
+        ``cycle_kernels.joint_margin_rows``); False (or rows of another kind) keeps the
+        per-row NumPy path: the same QP to rounding (tests/test_fused_rows.py), easier to
+        step through.
         ``fused_rows`` is the plan in use, or None.
     """
 
@@ -256,7 +257,7 @@ class PhaseController:
                 )
         joints = _trailing_joint_rows(tasks, self._stack.rows)
         self._joint_rows = joints or []
-        """(task, rows) of the ``JointMargin`` rows after the fused ones, filled in NumPy."""
+        """(task, rows) of the ``JointMargin`` rows after the fused ones (their own kernel)."""
         if fused and joints is not None:
             self.fused_rows = FusedRows.build(tasks[: len(tasks) - len(joints)], model)
         if self.fused_rows is not None:
