@@ -58,7 +58,8 @@ def main() -> None:
         for side, rs in runs.items()
     }
     report = {
-        "made_by": "python docs/results/lstm/update_speed.py BEFORE OUT --before-commit B --after-commit A",
+        "made_by": "python docs/results/lstm/update_speed.py BEFORE OUT"
+        " --before-commit B --after-commit A",
         "benchmark": "benchmarks/lstm.py --weights docs/results/lstm/learners/m0.npz",
         "before_commit": args.before_commit,
         "after_commit": args.after_commit,
