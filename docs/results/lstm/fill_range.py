@@ -1,9 +1,10 @@
-"""The novel containers' errors against the initial volume M0 was trained on: per container
-and model of the committed campaign (``episodes.jsonl.gz``), its pours split at the largest
-v_initial of M0's training set (``data/sequences.h5``, checked against the sha256 that
-``learners/m0-training.json`` records), with the mean error, |error| and spill of each side
-and the correlation of the error with v_initial. The setting (h, kappa) of each container
-beside the training set's range.
+"""The novel containers' errors against their fill and goal: per container and model of the
+committed campaign (``episodes.jsonl.gz``), its pours split at the largest v_initial of M0's
+training set (``data/sequences.h5``, checked against the sha256 that
+``learners/m0-training.json`` records), with the mean error, |error| and spill of each side;
+the correlation of the error with v_initial and with v_desired (the goal, at most 300 ml:
+the two go together), and a least-squares fit of the error to both. The setting (h, kappa)
+of each container beside the training set's ranges.
 
     python docs/results/lstm/fill_range.py docs/results/lstm/fill-range.json
 """
@@ -45,15 +46,25 @@ def _side(lines: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def split_by_fill(lines: list[dict[str, Any]], largest_ml: float) -> dict[str, Any]:
-    """Pours (ledger lines) in all, within and beyond ``largest_ml`` of v_initial, and the
-    correlation of their error with v_initial."""
+    """Pours (ledger lines) in all, within and beyond ``largest_ml`` of v_initial; the
+    correlation of their error with v_initial and v_desired, and error ~ const + b v_initial +
+    c v_desired [ml] fitted."""
     v = np.array([x["v_initial_ml"] for x in lines])
+    goal = np.array([x["v_desired_ml"] for x in lines])
     e = np.array([x["error_ml"] for x in lines])
+    fit = np.linalg.lstsq(np.c_[np.ones_like(v), v, goal], e, rcond=None)[0]
     return {
         "all": _side(lines),
         "within_training_v_initial": _side([x for x in lines if x["v_initial_ml"] <= largest_ml]),
         "beyond_training_v_initial": _side([x for x in lines if x["v_initial_ml"] > largest_ml]),
         "corr_error_v_initial": round(float(np.corrcoef(v, e)[0, 1]), 3),
+        "corr_error_v_desired": round(float(np.corrcoef(goal, e)[0, 1]), 3),
+        "corr_v_initial_v_desired": round(float(np.corrcoef(v, goal)[0, 1]), 3),
+        "error_fit_ml": {
+            "const": round(float(fit[0]), 2),
+            "per_ml_v_initial": round(float(fit[1]), 4),
+            "per_ml_v_desired": round(float(fit[2]), 4),
+        },
     }
 
 
