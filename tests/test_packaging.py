@@ -27,6 +27,8 @@ INSTALLED_AS = {
     "data": "cbmc.data",
 }
 LEAVES = {"cbmc.robots", "cbmc.learners", "cbmc.motionframes", "cbmc.data"}
+# modules of cbmc/ that import nothing of cbmc, which the leaves may share
+SHARED = {"cbmc.compiled"}
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -82,7 +84,14 @@ def test_leaf_packages_never_import_cbmc_core_or_runner(leaf):
     for path in (ROOT / leaf).rglob("*.py"):
         for name in imported_modules(path):
             if within(name, {"cbmc"}):
-                assert within(name, LEAVES), f"{path}: imports {name}"
+                assert within(name, LEAVES | SHARED), f"{path}: imports {name}"
+
+
+@pytest.mark.parametrize("module", sorted(SHARED))
+def test_shared_modules_import_nothing_of_cbmc(module):
+    path = ROOT / (module.replace(".", "/") + ".py")
+    assert path.is_file()
+    assert not {name for name in imported_modules(path) if within(name, {"cbmc"})}
 
 
 EDGE = {"cbmc.cli", "cbmc.arguments", "cbmc.__main__"}  # the command line
