@@ -54,12 +54,14 @@ POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 STYLE = "paper000"  # M0's training pours (cbmc.runner.evaluation.pours.train_m0)
 
 
-def bundle(lines: list[dict[str, Any]], where: Path) -> Path:
+def bundle(
+    lines: list[dict[str, Any]], where: Path, made_by: str = "docs/results/lstm/self_practice.py"
+) -> Path:
     """The practice recordings of ``lines`` in one file, ``where/practice.h5``; the single
     recordings under ``where/recordings`` go once it is written."""
     path = where / "practice.h5"
     if not path.exists():
-        attrs = {"rate_hz": 60.0, "made_by": "docs/results/lstm/self_practice.py"}
+        attrs = {"rate_hz": 60.0, "made_by": made_by}
         write_sequence_set(path, recordings(lines), attrs)
     shutil.rmtree(where / "recordings", ignore_errors=True)
     return path
