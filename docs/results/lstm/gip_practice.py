@@ -3,7 +3,9 @@
 the campaign does (``cbmc.runner.practice.gip_batch``: the paper's learning rate, 10 epochs
 a practice pour), and pours the campaign's 15 evaluation contexts; the campaign's committed
 fine-tuned model (12 practices, ``gip/<container>/model.npz``) pours the same contexts with
-the same code beside it. Each side split at the largest v_initial of M0's training set
+the same code beside it; with ``--finish-share``, the N-practice model with that
+``finish_share`` (the share of its largest tilt below which the skill brings the cup upright
+itself) too. Each side split at the largest v_initial of M0's training set
 (``fill_range.split_by_fill``): the measuring cup's error is a gain in its fill and goal
 (``fill-range.json``).
 
@@ -40,6 +42,11 @@ def main() -> None:
     parser.add_argument("--container", default="measuring-cup")
     parser.add_argument("--practices", type=int, default=36, help="practice pours (paper's 36)")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument(
+        "--finish-share",
+        type=float,
+        help="also the N-practice model with this finish_share (PouringLSTM's; default 0.5)",
+    )
     args = parser.parse_args()
     committed = HERE / "gip" / args.container / "model.npz"
     if not committed.exists():
@@ -54,10 +61,13 @@ def main() -> None:
         "docs/results/lstm/gip_practice.py",
     )
     largest = training_largest_ml()
-    models = {
-        f"practices_{args.practices}": gip["model"],
-        "practices_12_committed": str(committed),
+    models: dict[str, tuple[str, tuple[tuple[str, float], ...]]] = {
+        f"practices_{args.practices}": (gip["model"], ()),
+        "practices_12_committed": (str(committed), ()),
     }
+    if args.finish_share is not None:
+        share = (("finish_share", args.finish_share),)
+        models[f"practices_{args.practices}_finish_{args.finish_share:g}"] = (gip["model"], share)
     result: dict[str, object] = {
         "made_by": "python docs/results/lstm/gip_practice.py "
         + " ".join(sys.argv[1:]).replace(str(args.out), "OUT"),
@@ -65,10 +75,10 @@ def main() -> None:
         "training_largest_v_initial_ml": largest,
         "practice": {k: v for k, v in gip.items() if k != "model"},
     }
-    for label, weights in models.items():
-        specs = pour_specs(label, "lstm", (args.container,), POURS, SEED, weights, frame)
+    for label, (weights, options) in models.items():
+        specs = pour_specs(label, "lstm", (args.container,), POURS, SEED, weights, frame, options)
         lines = run_series(specs, ledger, args.workers)
-        result[label] = {"weights": weights, **split_by_fill(lines, largest)}
+        result[label] = {"weights": weights, **dict(options), **split_by_fill(lines, largest)}
     (args.out / "gip-practice.json").write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result, indent=1))
 
