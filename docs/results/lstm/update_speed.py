@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import platform
 import statistics
 import subprocess
 import sys
@@ -20,6 +21,16 @@ from pathlib import Path
 HERE = Path(__file__).parent
 BENCHMARK = HERE.parents[2] / "benchmarks" / "lstm.py"
 FIGURES = ("cell_step", "skill_update", "skill_update_frame_height")
+
+
+def cpu_model() -> str:
+    """The machine's CPU as /proc/cpuinfo names it (Linux), else ``platform.processor()``."""
+    info = Path("/proc/cpuinfo")
+    if info.is_file():
+        for line in info.read_text(encoding="utf-8").splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor()
 
 
 def run_once(pythonpath: str | None) -> dict[str, float]:
@@ -63,6 +74,8 @@ def main() -> None:
         "benchmark": "benchmarks/lstm.py --weights docs/results/lstm/learners/m0.npz",
         "before_commit": args.before_commit,
         "after_commit": args.after_commit,
+        "cpu": cpu_model(),
+        "cpus": os.cpu_count(),
         "unit": "us, the median of each run's median",
         "median": medians,
         "after_over_before": {
