@@ -13,7 +13,7 @@ Writes under OUT: ``gip-<N>/`` (``practice.jsonl``, the recordings in ``practice
 ``model.npz``), ``episodes.jsonl`` (both models' pours; resumes) and ``gip-practice.json``.
 
     python docs/results/lstm/gip_practice.py /tmp/gip36 --container measuring-cup \
-        --practices 36 --workers 2
+        --practices 36 --workers 2 --finish-share 0.9
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ def main() -> None:
     args = parser.parse_args()
     committed = HERE / "gip" / args.container / "model.npz"
     if not committed.exists():
-        sys.exit(f"error: no committed GiP model for {args.container!r} ({committed})")
+        parser.error(f"no committed GiP model for {args.container!r} ({committed})")
     frame = str(default_frame())
     ledger = args.out / "episodes.jsonl"
     where = args.out / f"gip-{args.practices}"

@@ -34,7 +34,7 @@ def main() -> None:
     parser.add_argument("out", type=Path, help="writes OUT.h5 and OUT.json")
     args = parser.parse_args()
     if not args.weights.is_file() or not 0 <= args.index < POURS:
-        sys.exit(f"error: need a weights file and an index in 0-{POURS - 1}")
+        parser.error(f"need a weights file and an index in 0-{POURS - 1}")
     spec = pour_specs(
         "trace", "lstm", (args.container,), POURS, SEED, str(args.weights), str(default_frame())
     )[args.index]
