@@ -6,7 +6,9 @@ docs/results/lstm/learners/m0.npz) or random ones; the inputs replay a tilt-and-
 trajectory (the skill's finish off, so that the network is asked at every update, as
 while it pours). ``skill_update``: the update as the LSTM runs in ``pour-stream.yaml``,
 the cup's height streamed too (``cbmc.learners.lip_height``); ``skill_update_frame_height``:
-without it, the frame's height held. Prints one JSON object (median and p99 [us]).
+without it, the frame's height held; ``parts``: two pieces of the first, the streamed
+bounds (``TiltStream.values``, the lip height included) and the lip height alone
+(``LipHeight.step``). Prints one JSON object (median and p99 [us]).
 
     python benchmarks/lstm.py [--steps 20000] [--weights FILE]
 """
@@ -23,9 +25,11 @@ from typing import Any
 
 import numpy as np
 
+from cbmc.learners.lip_height import LipHeight
 from cbmc.learners.lstm import PeepholeCell, load_weights, random_weights
 from cbmc.learners.lstm_skill import PouringLSTM
-from cbmc.learners.tilt_stream import stream_rows
+from cbmc.learners.scale_skill import LOW_POUR
+from cbmc.learners.tilt_stream import TiltStream, stream_rows
 
 STREAMED = {f"drink-1/{row}": "tilt" for row in stream_rows()}  # as pour-stream.yaml's pour
 
@@ -85,6 +89,23 @@ def main() -> None:
         skill.reset(cup)
         skill.begin_phase("drink-1", STREAMED)
         updates[name] = _stats(_timed(skill.update, samples, args.steps))
+    # the parts of the update with the height row: the stream as the skill builds it
+    height = LipHeight.of(0.108, 0.05, 20.0, cup["outer_radius_m"], cup["shoulder_m"])
+    stream = TiltStream(0.108, 0.05, lip_short_m=LOW_POUR["lip_short_m"], lip_height=height)
+    stream.begin("drink-1", STREAMED, "tilt")
+    axes = [s["cup_rotation"][:, 2].tolist() for s in samples]
+
+    def stream_values(axis: list[float]) -> Any:
+        stream.observe_axis(axis)
+        stream.advance(0.3, 1 / 60)
+        return stream.values()
+
+    updates["parts"] = {
+        "stream_values": _stats(_timed(stream_values, axes, args.steps)),
+        "lip_height_step": _stats(
+            _timed(lambda a: height.step(a, -0.05, 1 / 60), axes, args.steps)
+        ),
+    }
     print(
         json.dumps(
             {
