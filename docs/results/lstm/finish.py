@@ -9,6 +9,8 @@ changed.
 
     python docs/results/lstm/finish.py docs/results/lstm/first-campaign/episodes.jsonl.gz \
         docs/results/lstm/finish --workers 2
+
+``--finish-share``: another share than the skill's default (0.5), against the ledger given.
 """
 
 from __future__ import annotations
@@ -31,10 +33,14 @@ def main() -> None:
     parser.add_argument("ledger", help="the committed campaign's episodes.jsonl.gz")
     parser.add_argument("out")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument(
+        "--finish-share", type=float, help="the skill's finish_share (default: the LSTM's, 0.5)"
+    )
     args = parser.parse_args()
+    options = () if args.finish_share is None else (("finish_share", args.finish_share),)
     before = read_ledger(Path(args.ledger))
     out = Path(args.out)
-    specs = pour_specs("m0", "lstm", SIMILAR, POURS, SEED, str(M0), default_frame())
+    specs = pour_specs("m0", "lstm", SIMILAR, POURS, SEED, str(M0), default_frame(), options)
     after = {x["name"]: x for x in run_series(specs, out / "episodes.jsonl", args.workers)}
     changed = [
         {
@@ -48,7 +54,9 @@ def main() -> None:
     ]
     report = {
         "made_by": f"python docs/results/lstm/finish.py {args.ledger} {args.out} "
-        f"--workers {args.workers}",
+        f"--workers {args.workers}"
+        + ("" if args.finish_share is None else f" --finish-share {args.finish_share:g}"),
+        "finish_share": args.finish_share,
         "weights": str(M0.relative_to(Path(__file__).parents[3])),
         "by_container": {
             c: {
