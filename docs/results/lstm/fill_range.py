@@ -68,10 +68,12 @@ def split_by_fill(lines: list[dict[str, Any]], largest_ml: float) -> dict[str, A
     }
 
 
-def training_largest_ml(path: Path = TRAINING_SET) -> float:
-    """The largest v_initial [ml] of M0's training set."""
+def m0_training(path: Path = TRAINING_SET) -> tuple[dict[str, Any], float]:
+    """``training_range`` of M0's training set (checked against the sha256 that
+    ``learners/m0-training.json`` records) and its largest v_initial [ml]."""
     record = json.loads((HERE / "learners" / "m0-training.json").read_text())
-    return max(t["v_initial_ml"][1] for t in training_range(path, record["data_sha256"]).values())
+    training = training_range(path, record["data_sha256"])
+    return training, max(t["v_initial_ml"][1] for t in training.values())
 
 
 def training_range(path: Path, sha256: str) -> dict[str, Any]:
@@ -105,9 +107,7 @@ def main() -> None:
 
     from cbmc.robots.containers import container
 
-    record = json.loads((HERE / "learners" / "m0-training.json").read_text())
-    training = training_range(args.training_set, record["data_sha256"])
-    largest = max(t["v_initial_ml"][1] for t in training.values())
+    training, largest = m0_training(args.training_set)
     lines = [x for x in read_ledger(args.ledger).values() if x["learner"] == "lstm"]
     novel: dict[str, Any] = {}
     for name in NOVEL:

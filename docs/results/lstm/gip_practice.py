@@ -23,7 +23,7 @@ import json
 import sys
 from pathlib import Path
 
-from fill_range import split_by_fill, training_largest_ml
+from fill_range import m0_training, split_by_fill
 from self_practice import bundle
 
 from cbmc.runner.evaluation.campaign import read_ledger
@@ -60,7 +60,7 @@ def main() -> None:
         where,
         "docs/results/lstm/gip_practice.py",
     )
-    largest = training_largest_ml()
+    largest = m0_training()[1]
     models: dict[str, tuple[str, tuple[tuple[str, float], ...]]] = {
         f"practices_{args.practices}": (gip["model"], ()),
         "practices_12_committed": (str(committed), ()),
