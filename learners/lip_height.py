@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+
 GLASS_RIM_RADIUS_M = 0.043
 """The glass's outer radius [m] (``cbmc.robots.containers.GLASS``)."""
 
@@ -54,6 +56,13 @@ class LipHeight:
         self.silhouette, self.height_m, self.lip_radius_m = points, height_m, lip_radius_m
         self.lip_above_m, self.clearance_m, self.rim_m = lip_above_m, clearance_m, rim_m
         self.floor_m, self.descent_m_s, self.start_m = floor_m, descent_m_s, start_m
+        from cbmc.learners import stream_kernels  # numba, on the first lip height
+
+        self.kernels = stream_kernels
+        self.geometry = np.array([getattr(self, k) for k in stream_kernels.LIP_GEOMETRY])
+        self.t_m = np.array([t for t, _ in points])
+        self.r_m = np.array([r for _, r in points])
+        self.state = np.zeros(1)  # the last height [m]
         self.reset()
 
     @classmethod
@@ -76,37 +85,23 @@ class LipHeight:
 
     def reset(self) -> None:
         """A pour begins: the next height descends from ``start_m``."""
-        self.last_m = self.start_m
+        self.state[0] = self.start_m
+
+    @property
+    def last_m(self) -> float:
+        """The last height given [m] (``start_m`` before the first)."""
+        return float(self.state[0])
 
     def needed_m(self, axis: Sequence[float], bottom_u_m: float) -> float:
         """The lowest bottom height [m] for the cup's ``axis`` (world, unit) with its bottom
         ``bottom_u_m`` from the glass's axis along the lean (negative: short of it)."""
-        s, c = math.hypot(axis[0], axis[1]), axis[2]
-        us = [bottom_u_m + t * s + r * c for t, r in self.silhouette]
-        zs = [t * c - r * s for t, r in self.silhouette]
-        need = max(
-            self.lip_above_m - (self.height_m * c - self.lip_radius_m * s),
-            self.floor_m - min(zs),
-        )
-        over = self._lowest_over_glass(us, zs)
-        return need if over is None else max(need, self.clearance_m - over)
+        s, c = math.hypot(axis[0], axis[1]), float(axis[2])
+        return self.kernels.lip_needed(self.geometry, self.t_m, self.r_m, s, c, bottom_u_m)
 
     def step(self, axis: Sequence[float], bottom_u_m: float, dt_s: float) -> float:
         """The bottom height [m] now (``needed_m``, lowering no faster than ``descent_m_s``)."""
-        self.last_m = max(self.needed_m(axis, bottom_u_m), self.last_m - self.descent_m_s * dt_s)
-        return self.last_m
-
-    def _lowest_over_glass(self, us: list[float], zs: list[float]) -> float | None:
-        """The lowest z of the wall polyline (``us``, ``zs``; bottom at z = 0) where |u| <=
-        ``rim_m``: at its points there and where it crosses the rim's two edges."""
-        rim, low = self.rim_m, math.inf
-        for u, z in zip(us, zs, strict=True):
-            if -rim <= u <= rim and z < low:
-                low = z
-        for k in range(len(us) - 1):
-            u0, u1 = us[k], us[k + 1]
-            for edge in (-rim, rim):
-                if (u0 - edge) * (u1 - edge) < 0.0:
-                    z = zs[k] + (edge - u0) / (u1 - u0) * (zs[k + 1] - zs[k])
-                    low = min(low, z)
-        return None if low == math.inf else low
+        s, c = math.hypot(axis[0], axis[1]), float(axis[2])
+        descent = self.descent_m_s * dt_s
+        return self.kernels.lip_step(
+            self.geometry, self.t_m, self.r_m, self.state, s, c, bottom_u_m, descent
+        )

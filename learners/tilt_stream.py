@@ -24,13 +24,16 @@ becomes in the QP: the commanded tilt alpha is omega integrated (0 .. ``MAX_TILT
 - the phase's wait: ``HOLD_WAIT_S`` while the pour runs (the phase cannot end by
   converging), 0.2 s once the learner says it is done, so the phase ends.
 
-Parameters the running phase does not stream are left out. Plain floats (the 60 Hz path).
+Parameters the running phase does not stream are left out. The arithmetic, at the skills' 60 Hz,
+is one compiled kernel (``cbmc.learners.stream_kernels``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+
+import numpy as np
 
 from cbmc.learners.base import StreamedValue
 from cbmc.learners.lip_height import LipHeight
@@ -73,8 +76,18 @@ class TiltStream:
         self.rows = stream_rows(target)
         self.tolerance_m, self.rate_margin_rad_s = tolerance_m, rate_margin_rad_s
         self.lip_short_m, self.lip_height = lip_short_m, lip_height
+        from cbmc.learners import stream_kernels  # numba, on the first stream
+
+        self._bounds = stream_kernels.stream_bounds
+        self._geometry = np.array([getattr(self, k) for k in stream_kernels.STREAM_GEOMETRY])
+        self._out = np.zeros(stream_kernels.STREAM_OUT)
+        self._no_lip = np.zeros(0)
         self.dt_s = 0.0
         self.keys: tuple[str | None, ...] = (None,) * len(self.rows)
+        self._pairs: tuple[tuple[str, int], ...] = ()
+        self._limits: tuple[tuple[str, int], ...] = ()
+        self._lip = (self._no_lip,) * 4
+        self._descent_m_s = 0.0
         self.alpha_rad, self.omega_rad_s = 0.0, 0.0
         self.axis = [0.0, 0.0, 1.0]
         self.done = False
@@ -84,6 +97,20 @@ class TiltStream:
         ``channel`` (a pouring phase); its parameters are then the ones ``values`` gives."""
         mine = {p for p, ch in streamed.items() if ch == channel}
         self.keys = tuple(f"{name}/{row}" if f"{name}/{row}" in mine else None for row in self.rows)
+        height = self.lip_height if self.keys[HEIGHT_ROW] is not None else None
+        slots = [
+            (key, k)
+            for k, key in enumerate(self.keys)
+            if key is not None and (k != HEIGHT_ROW or height is not None)
+        ]  # where ``stream_bounds`` writes each: (low, high) at 2k for the rows, then one each
+        self._pairs = tuple((key, 2 * k) for key, k in slots if k <= HEIGHT_ROW)
+        self._limits = tuple((key, k + HEIGHT_ROW + 1) for key, k in slots if k > HEIGHT_ROW)
+        self._lip = (  # stream_bounds's lip height, or empty arrays: no height row
+            (height.geometry, height.t_m, height.r_m, height.state)
+            if height is not None
+            else (self._no_lip,) * 4
+        )
+        self._descent_m_s = 0.0 if height is None else height.descent_m_s
         self.alpha_rad, self.omega_rad_s, self.done = 0.0, 0.0, False
         self.axis = [0.0, 0.0, 1.0]
         if self.lip_height is not None:
@@ -102,28 +129,25 @@ class TiltStream:
         return self.alpha_rad
 
     def values(self) -> dict[str, StreamedValue]:
-        """The streamed parameters of the running phase for the present command."""
-        h, a, tol = self.height_m, self.alpha_rad, self.tolerance_m
+        """The streamed parameters of the running phase for the present command (computed
+        by ``cbmc.learners.stream_kernels.stream_bounds``)."""
         ax, ay, az = self.axis
-        tx, ty = ax + LEAN_PRIOR[0], ay + LEAN_PRIOR[1]  # nearly upright: toward the glass
-        norm = math.hypot(tx, ty)
-        reach = self.lip_short_m + self.lip_radius_m * min(max(az, -1.0), 1.0)
-        bx, by = -reach * tx / norm - h * ax, -reach * ty / norm - h * ay
-        cap = abs(self.omega_rad_s) + self.rate_margin_rad_s
-        bz: StreamedValue | None = None
-        if self.lip_height is not None and self.keys[HEIGHT_ROW] is not None:
-            # the bottom's u along the lean: the lip's reach, then the axis's
-            z = self.lip_height.step(self.axis, -reach - h * math.hypot(ax, ay), self.dt_s)
-            bz = (z - tol, z + tol)
-        values: tuple[StreamedValue | None, ...] = (
-            (h * math.sin(a) - tol, h * math.sin(a) + tol),
-            (h * math.cos(a) - tol, h * math.cos(a) + tol),
-            (bx - tol, bx + tol),
-            (by - tol, by + tol),
-            bz,
-            -cap,
-            cap,
-            DONE_WAIT_S if self.done else HOLD_WAIT_S,
+        wait = DONE_WAIT_S if self.done else HOLD_WAIT_S
+        self._bounds(
+            self._out,
+            self._geometry,
+            ax,
+            ay,
+            az,
+            *LEAN_PRIOR,
+            self.alpha_rad,
+            self.omega_rad_s,
+            wait,
+            *self._lip,
+            self._descent_m_s * self.dt_s,
         )
-        pairs = zip(self.keys, values, strict=True)
-        return {k: v for k, v in pairs if k is not None and v is not None}
+        out = self._out.tolist()
+        values: dict[str, StreamedValue] = {key: (out[k], out[k + 1]) for key, k in self._pairs}
+        for key, k in self._limits:
+            values[key] = out[k]
+        return values
