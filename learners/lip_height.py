@@ -59,10 +59,11 @@ class LipHeight:
         from cbmc.learners import stream_kernels  # numba, on the first lip height
 
         self.kernels = stream_kernels
-        self.geometry = np.array([getattr(self, k) for k in stream_kernels.LIP_GEOMETRY])
-        self.t_m = np.array([t for t, _ in points])
-        self.r_m = np.array([r for _, r in points])
-        self.state = np.zeros(1)  # the last height [m]
+        self.numbers = np.array(  # as the kernels take them: stream_kernels.LIP
+            [getattr(self, k) for k in stream_kernels.LIP]
+            + [start_m]
+            + [v for point in points for v in point]
+        )
         self.reset()
 
     @classmethod
@@ -85,23 +86,20 @@ class LipHeight:
 
     def reset(self) -> None:
         """A pour begins: the next height descends from ``start_m``."""
-        self.state[0] = self.start_m
+        self.numbers[self.kernels.LAST] = self.start_m
 
     @property
     def last_m(self) -> float:
         """The last height given [m] (``start_m`` before the first)."""
-        return float(self.state[0])
+        return float(self.numbers[self.kernels.LAST])
 
     def needed_m(self, axis: Sequence[float], bottom_u_m: float) -> float:
         """The lowest bottom height [m] for the cup's ``axis`` (world, unit) with its bottom
         ``bottom_u_m`` from the glass's axis along the lean (negative: short of it)."""
         s, c = math.hypot(axis[0], axis[1]), float(axis[2])
-        return self.kernels.lip_needed(self.geometry, self.t_m, self.r_m, s, c, bottom_u_m)
+        return self.kernels.lip_needed(self.numbers, s, c, bottom_u_m)
 
     def step(self, axis: Sequence[float], bottom_u_m: float, dt_s: float) -> float:
         """The bottom height [m] now (``needed_m``, lowering no faster than ``descent_m_s``)."""
         s, c = math.hypot(axis[0], axis[1]), float(axis[2])
-        descent = self.descent_m_s * dt_s
-        return self.kernels.lip_step(
-            self.geometry, self.t_m, self.r_m, self.state, s, c, bottom_u_m, descent
-        )
+        return self.kernels.lip_step(self.numbers, s, c, bottom_u_m, self.descent_m_s * dt_s)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -107,28 +108,34 @@ def run_sequence(weights: PeepholeWeights, x: np.ndarray) -> np.ndarray:
 
 
 def peephole_step(
-    wu: np.ndarray,
+    wu_t: np.ndarray,
     b: np.ndarray,
     p_if: np.ndarray,
     p_o: np.ndarray,
     w_out: np.ndarray,
     b_out: float,
+    x: tuple[float, ...],
     xy: np.ndarray,
     z: np.ndarray,
     c: np.ndarray,
 ) -> float:
     """One step of ``PeepholeCell`` in place (compiled by numba: ``cbmc.compiled``): xy =
-    [x_t; y_{t-1}] -> [x_t; y_t], c = c_{t-1} -> c_t, z scratch (4h); returns omega_t.
-    ``wu``, ``b`` hold the halved sigmoid rows, ``p_if`` (2, h) and ``p_o`` (h,) the halved
-    peepholes, ``w_out``, ``b_out`` the output scaled to rad/s (see ``PeepholeCell``)."""
+    [x_{t-1}; y_{t-1}] -> [x_t; y_t], c = c_{t-1} -> c_t, z scratch (4h); returns omega_t.
+    ``wu_t`` = [W U]^T and ``b`` hold the halved sigmoid rows, ``p_if`` (2, h) and ``p_o``
+    (h,) the halved peepholes, ``w_out``, ``b_out`` the output scaled to rad/s (see
+    ``PeepholeCell``). z = b + sum_k [W U][:, k] xy_k, k rising: each row sums in the order
+    of a row-by-row dot product, and the rows vectorise."""
     h = c.shape[0]
     n = xy.shape[0]
     d = n - h
-    for r in range(4 * h):  # [W U] [x_t; y_{t-1}] + b: every row before y is written
-        total = b[r]
-        for k in range(n):
-            total += wu[r, k] * xy[k]
-        z[r] = total
+    for k in range(d):
+        xy[k] = x[k]
+    for r in range(4 * h):
+        z[r] = b[r]
+    for k in range(n):  # [W U] [x_t; y_{t-1}] + b
+        xk = xy[k]
+        for r in range(4 * h):
+            z[r] += wu_t[k, r] * xk
     omega = b_out
     for j in range(h):
         i = 0.5 * (1.0 + math.tanh(z[j] + p_if[0, j] * c[j]))  # peepholes on c_{t-1}
@@ -157,34 +164,40 @@ class PeepholeCell:
         w = weights.w / weights.x_scale  # W (x - m) / s = (W / s) x - (W / s) m
         half = np.full(4 * h, 0.5)
         half[2 * h : 3 * h] = 1.0  # g is a tanh; i, f, o are sigmoids
-        self._wu = np.ascontiguousarray(np.hstack([w, weights.u]) * half[:, None])
+        self._wu_t = np.ascontiguousarray((np.hstack([w, weights.u]) * half[:, None]).T)
         self._b = (weights.b - w @ weights.x_mean) * half
         self._p_if = np.ascontiguousarray(0.5 * weights.p[:2])
         self._p_o = np.ascontiguousarray(0.5 * weights.p[2])
         self._w_out = np.ascontiguousarray(weights.omega_scale_rad_s * weights.w_out)
         self._b_out = float(weights.omega_scale_rad_s * weights.b_out)
+        self._d = d
         self._xy = np.zeros(d + h)
         self._z = np.zeros(4 * h)
         self._c = np.zeros(h)
-        self._x = self._xy[:d]
         if not _STEP:
             _STEP.extend(compile_kernels(peephole_step)[0])
         self._step = _STEP[0]
 
     def reset(self) -> None:
-        self._xy[self._x.shape[0] :] = 0.0
+        self._xy[self._d :] = 0.0
         self._c[:] = 0.0
 
-    def step(self, x: list[float] | np.ndarray) -> float:
-        self._x[:] = x
+    def step(self, x: Sequence[float] | np.ndarray) -> float:
+        """omega_t [rad/s] for the raw inputs x_t (d floats; a tuple of floats is the fast
+        path: it goes to the kernel as it is)."""
+        if type(x) is not tuple:
+            x = tuple(float(v) for v in x)
+        if len(x) != self._d:
+            raise ValueError(f"the cell takes {self._d} inputs, not {len(x)}")
         return float(
             self._step(
-                self._wu,
+                self._wu_t,
                 self._b,
                 self._p_if,
                 self._p_o,
                 self._w_out,
                 self._b_out,
+                x,
                 self._xy,
                 self._z,
                 self._c,

@@ -58,10 +58,10 @@ class PouringLSTM(ScaleTiltSkill):
             self._cell, self._cell_of = PeepholeCell(weights), weights
         self._cell.reset()
         c = self.context_
-        self._setting = [c["cup_height_m"], c["kappa_1_m"], c["volume_ml"], c["v_desired_ml"]]
+        self._setting = (c["cup_height_m"], c["kappa_1_m"], c["volume_ml"], c["v_desired_ml"])
 
     def command(self, tilt_rad: float, volume_ml: float) -> float:
-        return self._cell.step([tilt_rad, volume_ml, *self._setting])
+        return self._cell.step((tilt_rad, volume_ml, *self._setting))
 
     def fit_report(self) -> list[dict[str, Any]]:
         report = getattr(self, "report_", {})

@@ -79,14 +79,15 @@ class TiltStream:
         from cbmc.learners import stream_kernels  # numba, on the first stream
 
         self._bounds = stream_kernels.stream_bounds
-        self._geometry = np.array([getattr(self, k) for k in stream_kernels.STREAM_GEOMETRY])
+        self.lean_x, self.lean_y = LEAN_PRIOR
+        self._geometry = np.array([getattr(self, k) for k in stream_kernels.STREAM])
         self._out = np.zeros(stream_kernels.STREAM_OUT)
         self._no_lip = np.zeros(0)
         self.dt_s = 0.0
         self.keys: tuple[str | None, ...] = (None,) * len(self.rows)
         self._pairs: tuple[tuple[str, int], ...] = ()
         self._limits: tuple[tuple[str, int], ...] = ()
-        self._lip = (self._no_lip,) * 4
+        self._lip = self._no_lip
         self._descent_m_s = 0.0
         self.alpha_rad, self.omega_rad_s = 0.0, 0.0
         self.axis = [0.0, 0.0, 1.0]
@@ -105,11 +106,7 @@ class TiltStream:
         ]  # where ``stream_bounds`` writes each: (low, high) at 2k for the rows, then one each
         self._pairs = tuple((key, 2 * k) for key, k in slots if k <= HEIGHT_ROW)
         self._limits = tuple((key, k + HEIGHT_ROW + 1) for key, k in slots if k > HEIGHT_ROW)
-        self._lip = (  # stream_bounds's lip height, or empty arrays: no height row
-            (height.geometry, height.t_m, height.r_m, height.state)
-            if height is not None
-            else (self._no_lip,) * 4
-        )
+        self._lip = self._no_lip if height is None else height.numbers  # empty: no height row
         self._descent_m_s = 0.0 if height is None else height.descent_m_s
         self.alpha_rad, self.omega_rad_s, self.done = 0.0, 0.0, False
         self.axis = [0.0, 0.0, 1.0]
@@ -132,18 +129,16 @@ class TiltStream:
         """The streamed parameters of the running phase for the present command (computed
         by ``cbmc.learners.stream_kernels.stream_bounds``)."""
         ax, ay, az = self.axis
-        wait = DONE_WAIT_S if self.done else HOLD_WAIT_S
         self._bounds(
             self._out,
             self._geometry,
+            self._lip,
             ax,
             ay,
             az,
-            *LEAN_PRIOR,
             self.alpha_rad,
             self.omega_rad_s,
-            wait,
-            *self._lip,
+            DONE_WAIT_S if self.done else HOLD_WAIT_S,
             self._descent_m_s * self.dt_s,
         )
         out = self._out.tolist()

@@ -88,48 +88,29 @@ def test_it_lowers_no_faster_than_its_descent_and_rises_at_once():
 
 def test_the_compiled_geometry_computes_what_its_python_does():
     """numba compiles ``stream_kernels`` (a default install), and the compiled kernels give
-    the numbers of the Python they are compiled from, on bottles at any tilt and lean."""
+    the numbers of the Python they are compiled from, on a bottle at any tilt and lean."""
     from cbmc.learners import stream_kernels as kernels
 
     assert all(hasattr(f, "py_func") for f in (kernels.lip_needed, kernels.stream_bounds))
     height, rng = _bottle(), np.random.default_rng(3)
-    stream = np.array([height.height_m, height.lip_radius_m, 0.002, 0.01, 0.2])
+    stream = np.array([height.height_m, height.lip_radius_m, 0.002, 0.01, 0.2, 0.17, 0.0])
     for _ in range(200):
         tilt, lean = rng.uniform(0.0, 2.5), rng.normal(0.0, 0.4)
-        ax, ay, az = (
-            math.sin(tilt) * math.cos(lean),
-            math.sin(tilt) * math.sin(lean),
-            math.cos(tilt),
-        )
-        bottom_u, s = rng.uniform(-0.3, 0.05), math.hypot(ax, ay)
-        args = (height.geometry, height.t_m, height.r_m, s, az, bottom_u)
+        axis = (math.sin(tilt) * math.cos(lean), math.sin(tilt) * math.sin(lean), math.cos(tilt))
+        bottom_u, s = rng.uniform(-0.3, 0.05), math.hypot(axis[0], axis[1])
+        args = (height.numbers, s, axis[2], bottom_u)
         assert kernels.lip_needed(*args) == pytest.approx(
             kernels.lip_needed.py_func(*args), abs=1e-15
         )
         outs = [np.zeros(kernels.STREAM_OUT) for _ in range(2)]
-        states = [np.array([0.08]), np.array([0.08])]
-        for f, out, state in zip(
-            (kernels.stream_bounds, kernels.stream_bounds.py_func), outs, states, strict=True
+        lips = [height.numbers.copy(), height.numbers.copy()]
+        for f, out, lip in zip(
+            (kernels.stream_bounds, kernels.stream_bounds.py_func), outs, lips, strict=True
         ):
-            f(
-                out,
-                stream,
-                ax,
-                ay,
-                az,
-                0.17,
-                0.0,
-                tilt,
-                -0.3,
-                2.0,
-                height.geometry,
-                height.t_m,
-                height.r_m,
-                state,
-                0.001,
-            )
+            f(out, stream, lip, *axis, tilt, -0.3, 2.0, 0.001)
         np.testing.assert_allclose(outs[0], outs[1], rtol=0.0, atol=1e-15)
-        assert states[0][0] == pytest.approx(states[1][0], abs=1e-15)
+        np.testing.assert_allclose(lips[0], lips[1], rtol=0.0, atol=1e-15)
+        assert outs[0][8] > -0.2  # the height row was written
 
 
 def test_bad_shapes_are_refused():
