@@ -62,8 +62,8 @@ def main() -> None:
     volumes = np.concatenate([np.zeros(150), np.linspace(0, 120, 200), np.full(150, 120.0)])
 
     cell = PeepholeCell(weights)
-    inputs = [
-        [float(t), float(v), 0.108, 20.0, 500.0, 120.0] for t, v in zip(tilts, volumes, strict=True)
+    inputs = [  # a tuple, as the skill passes them
+        (float(t), float(v), 0.108, 20.0, 500.0, 120.0) for t, v in zip(tilts, volumes, strict=True)
     ]
     step_times = _timed(cell.step, inputs, args.steps)
 

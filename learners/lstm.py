@@ -186,7 +186,7 @@ class PeepholeCell:
         """omega_t [rad/s] for the raw inputs x_t (d floats; a tuple of floats is the fast
         path: it goes to the kernel as it is)."""
         if type(x) is not tuple:
-            x = tuple(float(v) for v in x)
+            x = tuple(map(float, x))
         if len(x) != self._d:
             raise ValueError(f"the cell takes {self._d} inputs, not {len(x)}")
         return float(
