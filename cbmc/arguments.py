@@ -42,6 +42,14 @@ def fraction(text: str) -> float:
     return value
 
 
+def share(text: str) -> float:
+    """A share strictly between 0 and 1, e.g. the LSTM skill's ``finish_share``."""
+    value = _number(text)
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is outside (0, 1) (a share, ends excluded)")
+    return value
+
+
 def seed(text: str) -> int:
     """A random seed: a whole number >= 0."""
     value = _integer(text)

@@ -10,6 +10,7 @@ from typing import NoReturn
 
 from cbmc import arguments
 from cbmc.errors import CbmcError
+from cbmc.learners.lstm_skill import FINISH_SHARE
 from cbmc.learners.registry import (
     CAMPAIGN_LEARNERS,
     LEARNERS,
@@ -342,6 +343,7 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
         frame=args.frame,
         executor=args.executor,
         surge_guard=args.surge_guard,
+        finish_share=args.finish_share,
     )
     failed = summary["pours_failed_to_run"]
     return _campaign_report(args, "tables.md", failed, "pours", summary["headline"])
@@ -350,12 +352,12 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
 def _practice(args: argparse.Namespace) -> int:
     import json
 
-    from cbmc.runner.practice import gip_batch, gip_gradual, write_json
+    from cbmc.runner.practice import gip_batch, gip_gradual, skill_options, write_json
 
     _need_torch("cbmc practice")
     container = _container(args.container)
     base = _weights(args.weights)
-    options = (("surge_guard", True),) if args.surge_guard else ()
+    options = skill_options(args.surge_guard, args.finish_share)
     if args.mode == "batch":
         pours = 36 if args.pours is None else args.pours
         result = gip_batch(
@@ -413,8 +415,9 @@ def _evaluate_qmatrix(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
 
-    if args.surge_guard and args.learner != "lstm":
-        raise CbmcError("--surge-guard is for --learner lstm (paper 000's pours)")
+    for flag, given in (("--surge-guard", args.surge_guard), ("--finish-share", args.finish_share)):
+        if given not in (None, False) and args.learner != "lstm":
+            raise CbmcError(f"{flag} is for --learner lstm (paper 000's pours)")
     if args.learner == "lstm":
         return _evaluate_lstm(args)
     if args.learner == "svm":
@@ -486,6 +489,10 @@ def _scene_kind(name: str) -> str:
 
 
 CONTAINER_HELP = "the container the arm pours from (`cbmc containers`)"
+FINISH_HELP = (
+    f"lstm: the skill brings the cup upright itself once its tilt back has passed this share "
+    f"of its largest tilt (PouringLSTM's finish_share; default {FINISH_SHARE:g})"
+)
 
 
 def _container(name: str) -> str:
@@ -696,6 +703,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="lstm: the LSTM's pours and practices with the surge guard "
         "(cbmc.learners.surge_guard; ours, beyond paper 000; the baselines stay without it)",
     )
+    evaluate.add_argument("--finish-share", type=arguments.share, help=FINISH_HELP)
     evaluate.add_argument("--workers", type=arguments.count, default=1)
     evaluate.add_argument("--executor", choices=["process", "ray"], default="process")
     evaluate.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)
@@ -743,6 +751,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="practise with the surge guard (cbmc.learners.surge_guard: the wrist F/T caps "
         "the tilt after a bottle's dump; ours, beyond paper 000)",
     )
+    practice.add_argument("--finish-share", type=arguments.share, help=FINISH_HELP)
     practice.add_argument("--workers", type=arguments.count, default=1)
     practice.add_argument("--seed", type=arguments.seed, default=0)
     practice.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)

@@ -469,3 +469,90 @@ def test_practice_without_torch_says_how_to_install_it(tmp_path):
     assert done.returncode == 2
     assert "cbmc-pouring[lstm]" in done.stderr and len(done.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+SKILL_FLAGS = [  # the flag, the skill's options it gives, the campaign's setting and value
+    (["--surge-guard"], (("surge_guard", True),), "surge_guard", True),
+    (["--finish-share", "0.9"], (("finish_share", 0.9),), "finish_share", 0.9),
+]
+
+
+@pytest.mark.parametrize(("flag", "options", "setting", "value"), SKILL_FLAGS)
+def test_cbmc_practice_practises_with_the_skill_options_it_is_given(
+    tmp_path, monkeypatch, flag, options, setting, value
+):
+    pytest.importorskip("torch")
+    from cbmc import cli
+    from cbmc.runner import practice
+
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=4), weights)
+    told = []
+
+    def fake_batch(base, container, pours, out, *args, options=(), **kw):
+        told.append(options)
+        out.mkdir(parents=True, exist_ok=True)
+        return {"mode": "batch", "model": "x"}
+
+    monkeypatch.setattr(practice, "gip_batch", fake_batch)
+    argv = ["practice", "--container", "narrow-neck-bottle", "--weights", str(weights)]
+    for given in (flag, []):
+        assert cli.main([*argv, "--out", str(tmp_path / "out"), *given]) == 0
+    assert told == [options, ()]
+    # the skill's own default is no option: a campaign without the flag keeps ()
+    assert practice.skill_options(finish_share=0.5) == ()
+
+
+@pytest.mark.parametrize(("flag", "options", "setting", "value"), SKILL_FLAGS)
+def test_the_lstm_campaign_s_skill_options_reach_the_lstm_s_pours_not_the_baselines(
+    tmp_path, monkeypatch, capsys, flag, options, setting, value
+):
+    import json
+
+    from cbmc.cli import main
+    from cbmc.runner.evaluation import pours
+
+    pytest.importorskip("torch")
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=5), weights)
+    specs, practised = [], []
+
+    def fake_series(these, ledger, *args):
+        specs.extend(these)
+        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
+        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
+        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
+
+    def fake_batch(base, container, n, out, *args, options=(), **kw):
+        practised.append(options)
+        return {"mode": "batch", "model": str(base)}
+
+    def fake_gradual(base, container, n, out, *args, options=(), **kw):
+        practised.append(options)
+        return {"mode": "gradual", "rounds": []}
+
+    monkeypatch.setattr(pours, "run_series", fake_series)
+    monkeypatch.setattr(pours, "gip_batch", fake_batch)
+    monkeypatch.setattr(pours, "gip_gradual", fake_gradual)
+    out = tmp_path / "c"
+    argv = ["evaluate", "--learner", "lstm", "--episodes", "1", "--weights", str(weights)]
+    assert main([*argv, "--out", str(out), *flag]) == 0
+    lstm = [s for s in specs if s.learner == "lstm"]
+    assert lstm and all(s.options == options for s in lstm)
+    assert all(s.options == () for s in specs if s.learner != "lstm")
+    assert practised == [options] * 4  # the three batch GiPs and the gradual one
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"][setting] == value
+    assert summary["made_by"].endswith(" ".join(flag))
+    # the folder does not resume without the flag, nor takes another learner's flag
+    capsys.readouterr()
+    assert main([*argv, "--out", str(out)]) == 2
+    assert setting in capsys.readouterr().err
+    assert main(["evaluate", "--learner", "rf", *flag, "--out", str(out)]) == 2
+    # a campaign written before the option resumes as one without it
+    old = tmp_path / "old"
+    old.mkdir()
+    settings = json.loads((out / "campaign.json").read_text())
+    del settings[setting]
+    (old / "campaign.json").write_text(json.dumps(settings))
+    assert main([*argv, "--out", str(old)]) == 0

@@ -54,6 +54,20 @@ class PourSpec:
     options: tuple[tuple[str, Any], ...] = ()
 
 
+def skill_options(
+    surge_guard: bool = False, finish_share: float | None = None
+) -> tuple[tuple[str, Any], ...]:
+    """The LSTM skill's ``PourSpec.options`` for ``cbmc evaluate`` and ``cbmc practice``:
+    only what differs from ``PouringLSTM``'s defaults (the surge guard off, the finish at
+    ``FINISH_SHARE``), so that a campaign run without them keeps its options ``()``."""
+    from cbmc.learners.lstm_skill import FINISH_SHARE
+
+    options: tuple[tuple[str, Any], ...] = (("surge_guard", True),) if surge_guard else ()
+    if finish_share is not None and finish_share != FINISH_SHARE:
+        options += (("finish_share", float(finish_share)),)
+    return options
+
+
 _LOADED: dict[tuple[str, str | None, tuple[tuple[str, Any], ...]], Any] = {}
 
 

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from cbmc.errors import CbmcError
+from cbmc.learners.lstm_skill import FINISH_SHARE
 from cbmc.runner.evaluation.campaign import campaign_lock, keep_settings
 from cbmc.runner.pour_trial import default_frame, draw_pour_context
 from cbmc.runner.practice import (
@@ -40,6 +41,7 @@ from cbmc.runner.practice import (
     gip_gradual,
     run_series,
     sha256,
+    skill_options,
     write_json,
 )
 
@@ -272,12 +274,14 @@ def evaluate_lstm(
     frame: str | Path | None = None,
     executor: str = "process",
     surge_guard: bool = False,
+    finish_share: float | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``.
     ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``);
     ``surge_guard``: the LSTM's pours and practices run with the surge guard
-    (``cbmc.learners.surge_guard``, ours, not paper 000's); the constant-velocity
-    baselines stay the paper's rules, without it."""
+    (``cbmc.learners.surge_guard``, ours, not paper 000's); ``finish_share``: the LSTM
+    skill's (None: ``PouringLSTM``'s default, ``FINISH_SHARE``); the constant-velocity
+    baselines stay the paper's rules, without either."""
     if min(pours, practice, round_pours, epochs, workers) < 1 or rounds < 0:
         raise CbmcError(
             "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1"
@@ -294,12 +298,13 @@ def evaluate_lstm(
         "weights": None if weights is None else str(weights),
         "frame": None if frame is None else str(frame),
         "surge_guard": surge_guard,
+        "finish_share": FINISH_SHARE if finish_share is None else float(finish_share),
     }
-    options = (("surge_guard", True),) if surge_guard else ()
+    options = skill_options(surge_guard, finish_share)
     frame_path = str(frame or default_frame())
     started = time.perf_counter()
     with campaign_lock(out):
-        keep_settings(out, settings, defaults={"surge_guard": False})
+        keep_settings(out, settings, defaults={"surge_guard": False, "finish_share": FINISH_SHARE})
         m0 = out / "learners" / "m0.npz"
         if weights is not None:
             m0 = Path(weights)
@@ -346,6 +351,7 @@ def evaluate_lstm(
             "made_by": (
                 f"cbmc evaluate --learner lstm --episodes {pours} --practice {practice} --out {out}"
                 + (" --surge-guard" if surge_guard else "")
+                + (f" --finish-share {finish_share:g}" if finish_share is not None else "")
             ),
             "settings": settings,
             "model": str(m0),

@@ -1,0 +1,95 @@
+"""Batch GiP's fine-tuning at other learning rates, on practice pours already run: M0
+fine-tuned on the relabelled recordings of ``PRACTICE`` (a ``practice.h5``, e.g.
+``gip_practice.py``'s 36 measuring-cup practices) with ``cbmc.runner.practice.fine_tune``
+at each ``--learning-rates`` (the paper's 1e-4 among them reproduces that run's model), the
+epochs the paper's 10 a practice pour unless told; each model pours the campaign's 15
+evaluation contexts of ``--container`` (with ``--finish-share``, the skill's finish at that
+share), split at the largest v_initial of M0's training set (``fill_range.split_by_fill``).
+Why: at the paper's rate the 36 practices turned the error's slope in the goal over but left
+its slope in the fill (gip-practice.json).
+
+Writes under OUT: ``lr-<rate>/model.npz``, ``episodes.jsonl`` (every model's pours;
+resumes) and ``gip-tuning.json``.
+
+    python docs/results/lstm/gip_tuning.py \
+        docs/results/lstm/gip-practice/measuring-cup/gip-36/practice.h5 /tmp/tuning \
+        --container measuring-cup --learning-rates 1e-4,3e-4,1e-3 --finish-share 0.9 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from fill_range import m0_training, split_by_fill
+
+from cbmc.learners.sequence_set import read_sequence_set
+from cbmc.runner.evaluation.pours import pour_specs
+from cbmc.runner.pour_trial import default_frame
+from cbmc.runner.practice import EPOCHS_PER_POUR, fine_tune, run_series, sha256
+
+HERE = Path(__file__).parent
+M0 = HERE / "learners" / "m0.npz"
+POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
+
+
+def rates(text: str) -> list[float]:
+    """``--learning-rates``: comma-separated positive numbers."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not numbers: {text!r}") from None
+    if not values or min(values) <= 0.0:
+        raise argparse.ArgumentTypeError(f"learning rates must be > 0: {text!r}")
+    return values
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("practice", type=Path, help="the practice pours' recordings (.h5)")
+    parser.add_argument("out", type=Path)
+    parser.add_argument("--container", default="measuring-cup")
+    parser.add_argument("--learning-rates", type=rates, default=[1e-4, 3e-4, 1e-3])
+    parser.add_argument("--epochs", type=int, help="default: 10 a practice pour (the paper's)")
+    parser.add_argument("--finish-share", type=float, help="the skill's finish (default 0.5)")
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args()
+    if not args.practice.is_file():
+        parser.error(f"no practice recordings at {args.practice}")
+    pours = read_sequence_set(args.practice).pours
+    if args.epochs is not None and args.epochs < 1:
+        parser.error(f"--epochs must be >= 1, not {args.epochs}")
+    epochs = args.epochs or EPOCHS_PER_POUR * len(pours)
+    options = () if args.finish_share is None else (("finish_share", args.finish_share),)
+    largest = m0_training()[1]
+    result: dict[str, object] = {
+        "made_by": "python docs/results/lstm/gip_tuning.py "
+        + " ".join(sys.argv[1:]).replace(str(args.out), "OUT"),
+        "container": args.container,
+        "practice": {"path": str(args.practice), "sha256": sha256(args.practice)},
+        "practice_pours": len(pours),
+        "epochs": epochs,
+        "training_largest_v_initial_ml": largest,
+        **dict(options),
+    }
+    frame = str(default_frame())
+    for rate in args.learning_rates:
+        label = f"lr-{rate:g}"
+        model = args.out / label / "model.npz"
+        if not model.exists():
+            print(f"{label}: fine-tuning M0 on {len(pours)} pours, {epochs} epochs", flush=True)
+            provenance = {"gip": "batch", "container": args.container, "seed": SEED}
+            fine_tune(M0, pours, model, provenance, rate, epochs, SEED)  # as gip_practice.py
+        specs = pour_specs(
+            label, "lstm", (args.container,), POURS, SEED, str(model), frame, options
+        )
+        lines = run_series(specs, args.out / "episodes.jsonl", args.workers)
+        result[label] = {"learning_rate": rate, **split_by_fill(lines, largest)}
+        (args.out / "gip-tuning.json").write_text(json.dumps(result, indent=1) + "\n")
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
