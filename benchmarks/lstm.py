@@ -1,14 +1,14 @@
 """Benchmark of one update of paper 000's peephole LSTM skill at its 60 Hz: the network's
-step alone (``PeepholeCell.step``: 16 units, 6 inputs, numpy, no torch) and the whole
-``PouringLSTM.update`` the loop calls (sensors read, tilt and tared scale, the step, the
-bounds it streams: ``cbmc.learners.tilt_stream``). Weights: a file (``--weights``, e.g.
-docs/results/lstm/learners/m0.npz) or random ones; the inputs replay a tilt-and-pour
-trajectory (the skill's finish off, so that the network is asked at every update, as
-while it pours). ``skill_update``: the update as the LSTM runs in ``pour-stream.yaml``,
-the cup's height streamed too (``cbmc.learners.lip_height``); ``skill_update_frame_height``:
-without it, the frame's height held; ``parts``: two pieces of the first, the streamed
-bounds (``TiltStream.values``, the lip height included) and the lip height alone
-(``LipHeight.step``). Prints one JSON object (median and p99 [us]).
+step alone (``PeepholeCell.step_floats``, as the skill calls it: 16 units, 6 inputs, numpy,
+no torch) and the whole ``PouringLSTM.update`` the loop calls (sensors read, tilt and tared
+scale, the step, the bounds it streams: ``cbmc.learners.tilt_stream``). Weights: a file
+(``--weights``, e.g. docs/results/lstm/learners/m0.npz) or random ones; the inputs replay a
+tilt-and-pour trajectory (the skill's finish off, so that the network is asked at every
+update, as while it pours). ``skill_update``: the update as the LSTM runs in
+``pour-stream.yaml``, the cup's height streamed too (``cbmc.learners.lip_height``);
+``skill_update_frame_height``: without it, the frame's height held; ``parts``: two pieces of
+the first, the streamed bounds (``TiltStream.values``, the lip height included) and the lip
+height alone (``LipHeight.step``). Prints one JSON object (median and p99 [us]).
 
     python benchmarks/lstm.py [--steps 20000] [--weights FILE]
 """
@@ -65,7 +65,8 @@ def main() -> None:
     inputs = [  # a tuple, as the skill passes them
         (float(t), float(v), 0.108, 20.0, 500.0, 120.0) for t, v in zip(tilts, volumes, strict=True)
     ]
-    step_times = _timed(cell.step, inputs, args.steps)
+    step = getattr(cell, "step_floats", cell.step)  # a package before it had step only
+    step_times = _timed(step, inputs, args.steps)
 
     samples = []
     for t, v in zip(tilts, volumes, strict=True):

@@ -183,12 +183,15 @@ class PeepholeCell:
         self._c[:] = 0.0
 
     def step(self, x: Sequence[float] | np.ndarray) -> float:
-        """omega_t [rad/s] for the raw inputs x_t (d floats; a tuple of floats is the fast
-        path: it goes to the kernel as it is)."""
-        if type(x) is not tuple:
-            x = tuple(map(float, x))
-        if len(x) != self._d:
-            raise ValueError(f"the cell takes {self._d} inputs, not {len(x)}")
+        """omega_t [rad/s] for the raw inputs x_t (d numbers)."""
+        values = tuple(map(float, x))
+        if len(values) != self._d:
+            raise ValueError(f"the cell takes {self._d} inputs, not {len(values)}")
+        return self.step_floats(values)
+
+    def step_floats(self, x: tuple[float, ...]) -> float:
+        """``step`` for a tuple of d Python floats, passed to the kernel as it is (the skill's
+        60 Hz path: nothing converted or checked)."""
         return float(
             self._step(
                 self._wu_t,

@@ -61,7 +61,7 @@ class PouringLSTM(ScaleTiltSkill):
         self._setting = (c["cup_height_m"], c["kappa_1_m"], c["volume_ml"], c["v_desired_ml"])
 
     def command(self, tilt_rad: float, volume_ml: float) -> float:
-        return self._cell.step((tilt_rad, volume_ml, *self._setting))
+        return self._cell.step_floats((tilt_rad, volume_ml, *self._setting))
 
     def fit_report(self) -> list[dict[str, Any]]:
         report = getattr(self, "report_", {})

@@ -86,6 +86,14 @@ def test_the_cell_is_eqs_3_to_11_and_the_fast_stepper_agrees():
     assert np.ptp(written) > 0.1  # the gates did something
     cell.reset()  # a new pour starts from the zero state
     assert cell.step(list(x[0])) == pytest.approx(written[0], abs=1e-12)
+    cell.reset()  # the skill's path, floats as they are, computes the same
+    assert cell.step_floats(tuple(map(float, x[0]))) == pytest.approx(written[0], abs=1e-12)
+    cell.reset()  # any numbers convert: an int, numpy's floats
+    by_step = cell.step([1, *x[0][1:]])
+    cell.reset()
+    assert by_step == cell.step_floats((1.0, *map(float, x[0][1:])))
+    with pytest.raises(ValueError, match="takes 6 inputs, not 5"):
+        cell.step(x[0][:5])
 
 
 def test_a_single_step_keeps_the_peepholes_apart():
