@@ -5,15 +5,20 @@ at each ``--learning-rates`` (the paper's 1e-4 among them reproduces that run's 
 epochs the paper's 10 a practice pour unless told; each model pours the campaign's 15
 evaluation contexts of ``--container`` (with ``--finish-share``, the skill's finish at that
 share), split at the largest v_initial of M0's training set (``fill_range.split_by_fill``).
+With ``--verify N`` each model also practises N practice contexts it did not train on (the
+next N of the practice stream) and the robot weighs them: mean |scale - goal| [ml], as
+gradual GiP verifies a model (``cbmc.runner.practice.series_error_ml``), a choice of the
+rate that does not look at the evaluation's pours.
 Why: at the paper's rate the 36 practices turned the error's slope in the goal over but left
 its slope in the fill (gip-practice.json).
 
-Writes under OUT: ``lr-<rate>/model.npz``, ``episodes.jsonl`` (every model's pours;
-resumes) and ``gip-tuning.json``.
+Writes under OUT: ``lr-<rate>/model.npz`` (and ``lr-<rate>/verify.jsonl``),
+``episodes.jsonl`` (every model's pours; resumes) and ``gip-tuning.json``.
 
     python docs/results/lstm/gip_tuning.py \
         docs/results/lstm/gip-practice/measuring-cup/gip-36/practice.h5 /tmp/tuning \
-        --container measuring-cup --learning-rates 1e-4,3e-4,1e-3 --finish-share 0.9 --workers 2
+        --container measuring-cup --learning-rates 1e-4,3e-4,1e-3 --finish-share 0.9 --workers 2 \
+        --verify 12
 """
 
 from __future__ import annotations
@@ -21,14 +26,23 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
+from statistics import mean
 
 from fill_range import m0_training, split_by_fill
 
 from cbmc.learners.sequence_set import read_sequence_set
 from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.pour_trial import default_frame
-from cbmc.runner.practice import EPOCHS_PER_POUR, fine_tune, run_series, sha256
+from cbmc.runner.practice import (
+    EPOCHS_PER_POUR,
+    fine_tune,
+    practice_specs,
+    run_series,
+    series_error_ml,
+    sha256,
+)
 
 HERE = Path(__file__).parent
 M0 = HERE / "learners" / "m0.npz"
@@ -54,6 +68,7 @@ def main() -> None:
     parser.add_argument("--learning-rates", type=rates, default=[1e-4, 3e-4, 1e-3])
     parser.add_argument("--epochs", type=int, help="default: 10 a practice pour (the paper's)")
     parser.add_argument("--finish-share", type=float, help="the skill's finish (default 0.5)")
+    parser.add_argument("--verify", type=int, default=0, help="practice pours weighed a model")
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
     if not args.practice.is_file():
@@ -61,6 +76,8 @@ def main() -> None:
     pours = read_sequence_set(args.practice).pours
     if args.epochs is not None and args.epochs < 1:
         parser.error(f"--epochs must be >= 1, not {args.epochs}")
+    if args.verify < 0:
+        parser.error(f"--verify must be >= 0, not {args.verify}")
     epochs = args.epochs or EPOCHS_PER_POUR * len(pours)
     options = () if args.finish_share is None else (("finish_share", args.finish_share),)
     largest = m0_training()[1]
@@ -87,6 +104,20 @@ def main() -> None:
         )
         lines = run_series(specs, args.out / "episodes.jsonl", args.workers)
         result[label] = {"learning_rate": rate, **split_by_fill(lines, largest)}
+        if args.verify:
+            where = args.out / label
+            first = len(pours)  # the practice contexts after the ones it was tuned on
+            specs = practice_specs(args.container, args.verify, str(model), where, SEED, first)
+            specs = [replace(s, frame_path=frame, options=options, record=None) for s in specs]
+            done = run_series(specs, where / "verify.jsonl", args.workers)
+            result[label]["verify"] = {
+                "contexts": [first, first + args.verify - 1],
+                "pours": len(done),
+                "scale_error_ml": round(series_error_ml(done), 2) if done else None,
+                "mean_abs_error_ml": round(mean(abs(x["error_ml"]) for x in done), 2)
+                if done
+                else None,
+            }
         (args.out / "gip-tuning.json").write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result, indent=1))
 
