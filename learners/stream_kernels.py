@@ -3,7 +3,7 @@ and the bounds a commanded tilt becomes (``cbmc.learners.tilt_stream``), the mat
 in one place.
 
 The streamed skills update at 60 Hz and these few dozen numbers were, in Python, half of
-one update (15 of 31 us on a 2-CPU EPYC VM, ``benchmarks/lstm.py``'s ``parts``). Plain
+one update (``benchmarks/lstm.py``'s ``parts``; docs/results.md, Paper 000). Plain
 Python over floats and small arrays, compiled by numba on first use (``cbmc.compiled``:
 this module is imported when the first ``LipHeight`` or ``TiltStream`` is made, not with
 cbmc). The modules named above own the meaning and the docs; this one owns the arithmetic.
