@@ -32,6 +32,7 @@ from statistics import mean
 
 from fill_range import m0_training, split_by_fill
 
+from cbmc.arguments import share
 from cbmc.learners.sequence_set import read_sequence_set
 from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.pour_trial import default_frame
@@ -67,17 +68,17 @@ def main() -> None:
     parser.add_argument("--container", default="measuring-cup")
     parser.add_argument("--learning-rates", type=rates, default=[1e-4, 3e-4, 1e-3])
     parser.add_argument("--epochs", type=int, help="default: 10 a practice pour (the paper's)")
-    parser.add_argument("--finish-share", type=float, help="the skill's finish (default 0.5)")
+    parser.add_argument("--finish-share", type=share, help="the skill's finish (default 0.5)")
     parser.add_argument("--verify", type=int, default=0, help="practice pours weighed a model")
     parser.add_argument("--workers", type=int, default=1)
     args = parser.parse_args()
     if not args.practice.is_file():
         parser.error(f"no practice recordings at {args.practice}")
-    pours = read_sequence_set(args.practice).pours
     if args.epochs is not None and args.epochs < 1:
         parser.error(f"--epochs must be >= 1, not {args.epochs}")
     if args.verify < 0:
         parser.error(f"--verify must be >= 0, not {args.verify}")
+    pours = read_sequence_set(args.practice).pours
     epochs = args.epochs or EPOCHS_PER_POUR * len(pours)
     options = () if args.finish_share is None else (("finish_share", args.finish_share),)
     largest = m0_training()[1]
