@@ -59,11 +59,6 @@ class LipHeight:
         from cbmc.learners import stream_kernels  # numba, on the first lip height
 
         self.kernels = stream_kernels
-        self.numbers = np.array(  # as the kernels take them: stream_kernels.LIP
-            [getattr(self, k) for k in stream_kernels.LIP]
-            + [start_m]
-            + [v for point in points for v in point]
-        )
         self.reset()
 
     @classmethod
@@ -85,8 +80,13 @@ class LipHeight:
         return cls(((0.0, outer_m), (shoulder, outer_m), (height_m, lip)), height_m, lip_radius_m)
 
     def reset(self) -> None:
-        """A pour begins: the next height descends from ``start_m``."""
-        self.numbers[self.kernels.LAST] = self.start_m
+        """A pour begins: the next height descends from ``start_m``; ``numbers``, what the
+        kernels take (``stream_kernels.LIP``), made anew from the attributes."""
+        self.numbers = np.array(
+            [getattr(self, k) for k in self.kernels.LIP]
+            + [self.start_m]
+            + [v for point in self.silhouette for v in point]
+        )
 
     @property
     def last_m(self) -> float:

@@ -78,9 +78,10 @@ class TiltStream:
         self.lip_short_m, self.lip_height = lip_short_m, lip_height
         from cbmc.learners import stream_kernels  # numba, on the first stream
 
+        self._kernels = stream_kernels
         self._bounds = stream_kernels.stream_bounds
         self.lean_x, self.lean_y = LEAN_PRIOR
-        self._geometry = np.array([getattr(self, k) for k in stream_kernels.STREAM])
+        self._geometry = np.zeros(len(stream_kernels.STREAM))  # begin() fills it
         self._out = np.zeros(stream_kernels.STREAM_OUT)
         self._no_lip = np.zeros(0)
         self.dt_s = 0.0
@@ -98,6 +99,9 @@ class TiltStream:
         ``channel`` (a pouring phase); its parameters are then the ones ``values`` gives."""
         mine = {p for p, ch in streamed.items() if ch == channel}
         self.keys = tuple(f"{name}/{row}" if f"{name}/{row}" in mine else None for row in self.rows)
+        self._geometry = np.array([getattr(self, k) for k in self._kernels.STREAM])
+        if self.lip_height is not None:
+            self.lip_height.reset()
         height = self.lip_height if self.keys[HEIGHT_ROW] is not None else None
         slots = [
             (key, k)
@@ -110,8 +114,6 @@ class TiltStream:
         self._descent_m_s = 0.0 if height is None else height.descent_m_s
         self.alpha_rad, self.omega_rad_s, self.done = 0.0, 0.0, False
         self.axis = [0.0, 0.0, 1.0]
-        if self.lip_height is not None:
-            self.lip_height.reset()
         return bool(mine)
 
     def observe_axis(self, axis: list[float]) -> None:
