@@ -6,7 +6,7 @@ JSON with the ledger line and the 1 Hz samples (time [s], tilt [deg], omega [deg
 
     python docs/results/lstm/trace_pour.py \
         docs/results/lstm/gip-practice/measuring-cup/gip-36/model.npz measuring-cup 2 \
-        docs/results/lstm/gip-practice/measuring-cup/trace-002
+        docs/results/lstm/gip-practice/measuring-cup/trace-002 [--finish-share 0.9]
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from cbmc.arguments import share
 from cbmc.learners.sequence_set import read_sequence_set
 from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.pour_trial import default_frame
@@ -32,13 +33,22 @@ def main() -> None:
     parser.add_argument("container")
     parser.add_argument("index", type=int, help=f"the context, 0-{POURS - 1}")
     parser.add_argument("out", type=Path, help="writes OUT.h5 and OUT.json")
+    parser.add_argument("--finish-share", type=share, help="the skill's finish (default 0.5)")
     args = parser.parse_args()
     if not args.weights.is_file() or not 0 <= args.index < POURS:
         parser.error(f"need a weights file and an index in 0-{POURS - 1}")
+    options = () if args.finish_share is None else (("finish_share", args.finish_share),)
     spec = pour_specs(
-        "trace", "lstm", (args.container,), POURS, SEED, str(args.weights), str(default_frame())
+        "trace",
+        "lstm",
+        (args.container,),
+        POURS,
+        SEED,
+        str(args.weights),
+        str(default_frame()),
+        options,
     )[args.index]
-    record = args.out.with_suffix(".h5")
+    record = args.out.parent / f"{args.out.name}.h5"  # OUT may hold dots: a rate, 0.001
     done = run_pour_spec(replace(spec, record=str(record)))
     if "error" in done:
         sys.exit(done["error"])
@@ -60,7 +70,7 @@ def main() -> None:
         "line": done["line"],
         "samples": {"columns": ["time_s", "tilt_deg", "omega_deg_s", "scale_ml"], "rows": samples},
     }
-    args.out.with_suffix(".json").write_text(json.dumps(out, indent=1) + "\n")
+    (args.out.parent / f"{args.out.name}.json").write_text(json.dumps(out, indent=1) + "\n")
     print(json.dumps(out["line"]))
 
 
