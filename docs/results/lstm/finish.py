@@ -19,13 +19,12 @@ import argparse
 import json
 from pathlib import Path
 
+from committed import M0, POURS, SEED
+
 from cbmc.runner.evaluation.campaign import read_ledger
 from cbmc.runner.evaluation.pours import SIMILAR, mean_over, pour_specs, pour_stats
 from cbmc.runner.pour_trial import default_frame
 from cbmc.runner.practice import run_series
-
-M0 = Path(__file__).parent / "learners" / "m0.npz"
-POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 
 
 def main() -> None:

@@ -23,6 +23,7 @@ import json
 import sys
 from pathlib import Path
 
+from committed import HERE, M0, POURS, SEED
 from fill_range import m0_training, split_by_fill
 from self_practice import bundle
 
@@ -30,10 +31,6 @@ from cbmc.runner.evaluation.campaign import read_ledger
 from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.pour_trial import default_frame
 from cbmc.runner.practice import gip_batch, run_series
-
-HERE = Path(__file__).parent
-M0 = HERE / "learners" / "m0.npz"
-POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 
 
 def main() -> None:

@@ -30,6 +30,7 @@ from dataclasses import replace
 from pathlib import Path
 from statistics import mean
 
+from committed import M0, POURS, SEED
 from fill_range import m0_training, split_by_fill
 
 from cbmc.arguments import share
@@ -44,10 +45,6 @@ from cbmc.runner.practice import (
     series_error_ml,
     sha256,
 )
-
-HERE = Path(__file__).parent
-M0 = HERE / "learners" / "m0.npz"
-POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 
 
 def rates(text: str) -> list[float]:

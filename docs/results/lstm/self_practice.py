@@ -35,6 +35,8 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from committed import M0, POURS, SEED
+
 from cbmc.data import sequence_set
 from cbmc.learners.sequence_set import read_sequence_set, write_sequence_set
 from cbmc.runner.evaluation.campaign import read_ledger
@@ -49,8 +51,6 @@ from cbmc.runner.evaluation.pours import (
 from cbmc.runner.pour_trial import default_frame
 from cbmc.runner.practice import fine_tune, gip_batch, practice_specs, recordings, run_series
 
-M0 = Path(__file__).parent / "learners" / "m0.npz"
-POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 STYLE = "paper000"  # M0's training pours (cbmc.runner.evaluation.pours.train_m0)
 
 

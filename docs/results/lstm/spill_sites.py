@@ -21,9 +21,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from committed import M0, SEED
 
-M0 = Path(__file__).parent / "learners" / "m0.npz"
-POURS_SEED = 1  # the committed campaign's --seed
 RIM_BAND_M = 0.015  # a particle at rest this close to the glass's top height, over its wall
 TABLE_M = 0.03  # ... at rest below this height: on the table
 
@@ -81,7 +80,7 @@ def spill_sites(container: str, index: int, lip_short_m: float) -> dict[str, Any
     from cbmc.runner.evaluation.pours import EVAL_STREAM
     from cbmc.runner.pour_trial import default_frame, draw_pour_context, run_pour
 
-    context = draw_pour_context(container, POURS_SEED, index, EVAL_STREAM)
+    context = draw_pour_context(container, SEED, index, EVAL_STREAM)
     skill = PouringLSTM.from_weights(M0, lip_short_m=lip_short_m)
     frame = load_motion_frame(default_frame()).bind({}, use_defaults=True)
     made: list[SpillWatch] = []

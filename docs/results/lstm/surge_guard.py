@@ -30,6 +30,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from committed import HERE, M0, POURS, SEED
 
 from cbmc.data import sequence_set
 from cbmc.learners.sequence_set import read_sequence_set
@@ -37,9 +38,6 @@ from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.pour_trial import default_frame
 from cbmc.runner.practice import gip_batch, run_series
 
-HERE = Path(__file__).parent
-M0 = HERE / "learners" / "m0.npz"
-POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 WINDOW_S = 0.2  # the guard's window (SurgeGuard's default)
 GUARD = (("surge_guard", True),)  # the skill's options (PourSpec.options)
 

@@ -18,13 +18,13 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from committed import POURS, SEED
+
 from cbmc.arguments import share
 from cbmc.learners.sequence_set import read_sequence_set
 from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.pour_trial import default_frame
 from cbmc.runner.practice import run_pour_spec
-
-POURS, SEED = 15, 1  # the committed campaign's --episodes and --seed
 
 
 def main() -> None:
