@@ -50,6 +50,14 @@ def share(text: str) -> float:
     return value
 
 
+def learning_rate(text: str) -> float:
+    """A learning rate in (0, 1] (GiP's fine-tuning: paper 000 uses 1e-4)."""
+    value = _number(text)
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is outside (0, 1] (a learning rate)")
+    return value
+
+
 def seed(text: str) -> int:
     """A random seed: a whole number >= 0."""
     value = _integer(text)

@@ -344,6 +344,7 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
         executor=args.executor,
         surge_guard=args.surge_guard,
         finish_share=args.finish_share,
+        **({} if args.gip_learning_rate is None else {"gip_learning_rate": args.gip_learning_rate}),
     )
     failed = summary["pours_failed_to_run"]
     return _campaign_report(args, "tables.md", failed, "pours", summary["headline"])
@@ -352,16 +353,30 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
 def _practice(args: argparse.Namespace) -> int:
     import json
 
-    from cbmc.runner.practice import gip_batch, gip_gradual, skill_options, write_json
+    from cbmc.runner.practice import (
+        FINE_TUNE_LEARNING_RATE,
+        gip_batch,
+        gip_gradual,
+        skill_options,
+        write_json,
+    )
 
     _need_torch("cbmc practice")
     container = _container(args.container)
     base = _weights(args.weights)
     options = skill_options(args.surge_guard, args.finish_share)
+    rate = FINE_TUNE_LEARNING_RATE if args.learning_rate is None else args.learning_rate
     if args.mode == "batch":
         pours = 36 if args.pours is None else args.pours
         result = gip_batch(
-            base, container, pours, Path(args.out), args.seed, args.workers, options=options
+            base,
+            container,
+            pours,
+            Path(args.out),
+            args.seed,
+            args.workers,
+            options=options,
+            learning_rate=rate,
         )
     else:
         result = gip_gradual(
@@ -374,6 +389,7 @@ def _practice(args: argparse.Namespace) -> int:
             args.seed,
             args.workers,
             options=options,
+            learning_rate=rate,
         )
     write_json(Path(args.out) / "practice.json", result)
     print(json.dumps(result))
@@ -415,7 +431,12 @@ def _evaluate_qmatrix(args: argparse.Namespace) -> int:
 
 def _evaluate(args: argparse.Namespace) -> int:
 
-    for flag, given in (("--surge-guard", args.surge_guard), ("--finish-share", args.finish_share)):
+    lstm_only = (
+        ("--surge-guard", args.surge_guard),
+        ("--finish-share", args.finish_share),
+        ("--gip-learning-rate", args.gip_learning_rate),
+    )
+    for flag, given in lstm_only:
         if given not in (None, False) and args.learner != "lstm":
             raise CbmcError(f"{flag} is for --learner lstm (paper 000's pours)")
     if args.learner == "lstm":
@@ -704,6 +725,11 @@ def build_parser() -> argparse.ArgumentParser:
         "(cbmc.learners.surge_guard; ours, beyond paper 000; the baselines stay without it)",
     )
     evaluate.add_argument("--finish-share", type=arguments.share, help=FINISH_HELP)
+    evaluate.add_argument(
+        "--gip-learning-rate",
+        type=arguments.learning_rate,
+        help="lstm: every GiP fine-tuning's learning rate (default: paper 000's, 1e-4)",
+    )
     evaluate.add_argument("--workers", type=arguments.count, default=1)
     evaluate.add_argument("--executor", choices=["process", "ray"], default="process")
     evaluate.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)
@@ -752,6 +778,11 @@ def build_parser() -> argparse.ArgumentParser:
         "the tilt after a bottle's dump; ours, beyond paper 000)",
     )
     practice.add_argument("--finish-share", type=arguments.share, help=FINISH_HELP)
+    practice.add_argument(
+        "--learning-rate",
+        type=arguments.learning_rate,
+        help="the fine-tuning's learning rate (default: paper 000's, 1e-4)",
+    )
     practice.add_argument("--workers", type=arguments.count, default=1)
     practice.add_argument("--seed", type=arguments.seed, default=0)
     practice.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)

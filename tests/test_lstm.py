@@ -8,6 +8,7 @@ import math
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -564,3 +565,97 @@ def test_the_lstm_campaign_s_skill_options_reach_the_lstm_s_pours_not_the_baseli
     del settings[setting]
     (old / "campaign.json").write_text(json.dumps(settings))
     assert main([*argv, "--out", str(old)]) == 0
+
+
+def test_gip_fine_tunes_at_the_rate_it_is_told_and_a_resume_keeps_to_it(tmp_path, monkeypatch):
+    """Batch and gradual GiP hand their learning rate to every fine-tuning; a GiP folder
+    resumed with another rate than its model was tuned at is refused, not silently kept."""
+    from cbmc.errors import CbmcError
+    from cbmc.runner import practice
+
+    rates = []
+
+    def fake_series(specs, ledger, *args):
+        return [{"scale_ml": 30.0, "v_desired_ml": 10.0, "record": s.name} for s in specs]
+
+    def fake_fine_tune(base, pours, out, provenance, learning_rate, epochs, seed):
+        rates.append(learning_rate)
+        tuned = replace(_weights(3), provenance={"fine_tuning": {"learning_rate": learning_rate}})
+        out.parent.mkdir(parents=True, exist_ok=True)
+        save_weights(tuned, out)
+        return out
+
+    monkeypatch.setattr(practice, "run_series", fake_series)
+    monkeypatch.setattr(practice, "recordings", lambda lines: [x["record"] for x in lines])
+    monkeypatch.setattr(practice, "fine_tune", fake_fine_tune)
+    practice.gip_batch("m0.npz", "measuring-cup", 2, tmp_path / "b", learning_rate=1e-3)
+    practice.gip_gradual("m0.npz", "measuring-cup", 2, tmp_path / "g", rounds=2, learning_rate=3e-4)
+    practice.gip_batch("m0.npz", "measuring-cup", 2, tmp_path / "p")
+    assert rates == [1e-3, 3e-4, 3e-4, practice.FINE_TUNE_LEARNING_RATE]
+    practice.gip_batch("m0.npz", "measuring-cup", 2, tmp_path / "b", learning_rate=1e-3)
+    assert len(rates) == 4  # resumed at its own rate: the model is kept
+    with pytest.raises(CbmcError, match="fine-tuned at learning rate 0.001, not 0.0001"):
+        practice.gip_batch("m0.npz", "measuring-cup", 2, tmp_path / "b")
+    with pytest.raises(CbmcError, match="model-1.npz was fine-tuned at learning rate 0.0003"):
+        practice.gip_gradual("m0.npz", "measuring-cup", 2, tmp_path / "g", rounds=2)
+
+
+def test_the_learning_rate_flags_reach_gip_and_the_campaign_records_its_own(
+    tmp_path, monkeypatch, capsys
+):
+    import json
+
+    from cbmc.cli import main
+    from cbmc.runner import practice
+    from cbmc.runner.evaluation import pours
+
+    pytest.importorskip("torch")
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=6), weights)
+    told = []
+
+    def fake_gip(base, container, n, out, *args, learning_rate=None, **kw):
+        told.append(learning_rate)
+        Path(out).mkdir(parents=True, exist_ok=True)
+        return {"mode": "batch", "model": str(base), "rounds": []}
+
+    def fake_series(these, ledger, *args):
+        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
+        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
+        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
+
+    for module in (practice, pours):
+        monkeypatch.setattr(module, "gip_batch", fake_gip)
+        monkeypatch.setattr(module, "gip_gradual", fake_gip)
+    monkeypatch.setattr(pours, "run_series", fake_series)
+    argv = ["practice", "--container", "measuring-cup", "--weights", str(weights)]
+    assert main([*argv, "--out", str(tmp_path / "p"), "--learning-rate", "1e-3"]) == 0
+    assert main([*argv, "--out", str(tmp_path / "q"), "--mode", "gradual"]) == 0
+    assert told == [1e-3, practice.FINE_TUNE_LEARNING_RATE]
+    for bad in ("0", "-1e-3", "2", "nan"):
+        capsys.readouterr()
+        assert main([*argv, "--out", str(tmp_path / "r"), f"--learning-rate={bad}"]) == 2
+        err = capsys.readouterr().err
+        assert "argument --learning-rate" in err and len(err.strip().splitlines()) == 1
+    told.clear()
+    out = tmp_path / "c"
+    argv = ["evaluate", "--learner", "lstm", "--episodes", "1", "--weights", str(weights)]
+    assert main([*argv, "--out", str(out), "--gip-learning-rate", "1e-3"]) == 0
+    assert told == [1e-3] * 4  # the three batch GiPs and the gradual one
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"]["gip_learning_rate"] == 1e-3
+    assert summary["made_by"].endswith("--gip-learning-rate 0.001")
+    capsys.readouterr()
+    assert main([*argv, "--out", str(out)]) == 2  # not resumed at another rate
+    assert "gip_learning_rate" in capsys.readouterr().err
+    rf = ["evaluate", "--learner", "rf", "--gip-learning-rate", "1e-3"]
+    assert main([*rf, "--out", str(tmp_path / "rf")]) == 2
+    assert "--gip-learning-rate is for --learner lstm" in capsys.readouterr().err
+    old = tmp_path / "old"  # a campaign written before the flag resumes at the paper's rate
+    old.mkdir()
+    settings = json.loads((out / "campaign.json").read_text())
+    del settings["gip_learning_rate"]
+    (old / "campaign.json").write_text(json.dumps(settings))
+    told.clear()
+    assert main([*argv, "--out", str(old)]) == 0
+    assert told == [practice.FINE_TUNE_LEARNING_RATE] * 4

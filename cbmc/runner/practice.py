@@ -8,8 +8,8 @@ it stopped (the ledger's helpers of ``cbmc.runner.evaluation.campaign``). A spec
 GiP (Sec. III-B, Algorithm 1): the robot practises in the new container with model M, the
 practice recordings are relabelled (v_desired := what the scale read at the end:
 ``cbmc.learners.lstm_training.pour_arrays``) and M is fine-tuned on them (learning rate
-1e-4, epochs = 10 x the number of practice pours, as the paper). ``gip_batch``: one round
-of ``pours`` practices, one fine-tuning. ``gip_gradual``: rounds of ``pours`` practices;
+1e-4 unless told, epochs = 10 x the number of practice pours, as the paper). ``gip_batch``:
+one round of ``pours`` practices, one fine-tuning. ``gip_gradual``: rounds of ``pours`` practices;
 each round's mean |error| (the scale's reading against the goal: what the robot can weigh)
 verifies the model that poured it; below ``satisfactory_ml`` it stops, otherwise the round's
 pours join the data and the model is fine-tuned again, at most ``rounds`` times. Every
@@ -229,6 +229,22 @@ def fine_tune(
     return out
 
 
+def needs_tuning(model: Path, learning_rate: float) -> bool:
+    """Whether ``model`` is still to be fine-tuned: it is not there yet. One that is there
+    (a resumed GiP) must have been tuned at ``learning_rate`` (``CbmcError`` otherwise)."""
+    if not model.exists():
+        return True
+    from cbmc.learners.lstm import load_weights
+
+    tuned = load_weights(model).provenance.get("fine_tuning", {}).get("learning_rate")
+    if tuned is not None and float(tuned) != learning_rate:
+        raise CbmcError(
+            f"{model} was fine-tuned at learning rate {tuned:g}, not {learning_rate:g}: "
+            "resume with that rate or choose another --out"
+        )
+    return False
+
+
 def series_error_ml(lines: Sequence[dict[str, Any]]) -> float:
     """What the robot can measure of a round: mean |scale reading - goal| [ml]."""
     return float(np.mean([abs(line["scale_ml"] - line["v_desired_ml"]) for line in lines]))
@@ -251,20 +267,22 @@ def gip_batch(
     frame: str | None = None,
     executor: str = "process",
     options: tuple[tuple[str, Any], ...] = (),
+    learning_rate: float = FINE_TUNE_LEARNING_RATE,
 ) -> dict[str, Any]:
-    """Batch GiP: ``pours`` practices with ``base``, one fine-tuning on all of them
-    (``frame``: the pour's motion frame, default ``pour-stream.yaml``; ``options``: the
-    skill's, ``PourSpec``)."""
+    """Batch GiP: ``pours`` practices with ``base``, one fine-tuning on all of them at
+    ``learning_rate`` (``frame``: the pour's motion frame, default ``pour-stream.yaml``;
+    ``options``: the skill's, ``PourSpec``)."""
     out = Path(out)
     specs = practice_specs(container, pours, str(base), out, seed, frame=frame, options=options)
     lines = run_series(specs, out / "practice.jsonl", workers, progress, executor)
     model = out / "model.npz"
-    if not model.exists():
+    if needs_tuning(model, learning_rate):
         fine_tune(
             base,
             recordings(lines),
             model,
             {"gip": "batch", "container": container, "seed": seed, **_options_provenance(options)},
+            learning_rate=learning_rate,
             epochs=epochs,
             seed=seed,
         )
@@ -292,9 +310,10 @@ def gip_gradual(
     frame: str | None = None,
     executor: str = "process",
     options: tuple[tuple[str, Any], ...] = (),
+    learning_rate: float = FINE_TUNE_LEARNING_RATE,
 ) -> dict[str, Any]:
     """Algorithm 1 (gradual fine-tuning), see the module; returns each round's error
-    (``options``: the skill's, ``PourSpec``)."""
+    (``options``: the skill's, ``PourSpec``; each fine-tuning at ``learning_rate``)."""
     out = Path(out)
     model, data, history = str(base), [], []
     for k in range(rounds + 1):
@@ -314,7 +333,7 @@ def gip_gradual(
             break
         data.extend(recordings(lines))
         tuned = out / f"model-{k + 1}.npz"
-        if not tuned.exists():
+        if needs_tuning(tuned, learning_rate):
             fine_tune(
                 model,
                 data,
@@ -326,6 +345,7 @@ def gip_gradual(
                     "seed": seed,
                     **_options_provenance(options),
                 },
+                learning_rate=learning_rate,
                 epochs=epochs,
                 seed=seed,
             )

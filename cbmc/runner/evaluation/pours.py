@@ -36,6 +36,7 @@ from cbmc.learners.lstm_skill import FINISH_SHARE
 from cbmc.runner.evaluation.campaign import campaign_lock, keep_settings
 from cbmc.runner.pour_trial import default_frame, draw_pour_context
 from cbmc.runner.practice import (
+    FINE_TUNE_LEARNING_RATE,
     PourSpec,
     gip_batch,
     gip_gradual,
@@ -57,6 +58,12 @@ NOVEL = ("wine-bottle", "narrow-neck-bottle", "measuring-cup")
 BASELINES = ("constant-velocity", "constant-velocity-slow")
 BASELINE_CONTAINERS = ("paper002-cup", "similar-bubble-cup")
 GRADUAL_CONTAINER = "wine-bottle"
+SETTINGS_BEFORE = {
+    "surge_guard": False,
+    "finish_share": FINISH_SHARE,
+    "gip_learning_rate": FINE_TUNE_LEARNING_RATE,
+}
+"""What a campaign written before these settings existed ran with (it resumes as such)."""
 EVAL_STREAM = 0x0E7A  # evaluation contexts apart from the practices' and demonstrations'
 M0_LEARNING_RATE = 3e-3
 """M0's learning rate: the paper trains 2000 epochs at 1e-3; this machine affords about 150
@@ -275,13 +282,15 @@ def evaluate_lstm(
     executor: str = "process",
     surge_guard: bool = False,
     finish_share: float | None = None,
+    gip_learning_rate: float = FINE_TUNE_LEARNING_RATE,
 ) -> dict[str, Any]:
     """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``.
     ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``);
     ``surge_guard``: the LSTM's pours and practices run with the surge guard
     (``cbmc.learners.surge_guard``, ours, not paper 000's); ``finish_share``: the LSTM
     skill's (None: ``PouringLSTM``'s default, ``FINISH_SHARE``); the constant-velocity
-    baselines stay the paper's rules, without either."""
+    baselines stay the paper's rules, without either; ``gip_learning_rate``: every GiP
+    fine-tuning's (default the paper's 1e-4)."""
     if min(pours, practice, round_pours, epochs, workers) < 1 or rounds < 0:
         raise CbmcError(
             "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1"
@@ -299,12 +308,13 @@ def evaluate_lstm(
         "frame": None if frame is None else str(frame),
         "surge_guard": surge_guard,
         "finish_share": FINISH_SHARE if finish_share is None else float(finish_share),
+        "gip_learning_rate": float(gip_learning_rate),
     }
     options = skill_options(surge_guard, finish_share)
     frame_path = str(frame or default_frame())
     started = time.perf_counter()
     with campaign_lock(out):
-        keep_settings(out, settings, defaults={"surge_guard": False, "finish_share": FINISH_SHARE})
+        keep_settings(out, settings, defaults=SETTINGS_BEFORE)
         m0 = out / "learners" / "m0.npz"
         if weights is not None:
             m0 = Path(weights)
@@ -318,7 +328,12 @@ def evaluate_lstm(
             specs += pour_specs(b, b, BASELINE_CONTAINERS, pours, seed, None, frame_path)
         lines = run_series(specs, ledger, workers, progress, executor)
         gip = {}
-        run = {"frame": frame_path, "executor": executor, "options": options}
+        run = {
+            "frame": frame_path,
+            "executor": executor,
+            "options": options,
+            "learning_rate": gip_learning_rate,
+        }
         for c in NOVEL:
             gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress, **run)
             model = gip[c]["model"]
@@ -352,6 +367,11 @@ def evaluate_lstm(
                 f"cbmc evaluate --learner lstm --episodes {pours} --practice {practice} --out {out}"
                 + (" --surge-guard" if surge_guard else "")
                 + (f" --finish-share {finish_share:g}" if finish_share is not None else "")
+                + (
+                    f" --gip-learning-rate {gip_learning_rate:g}"
+                    if gip_learning_rate != FINE_TUNE_LEARNING_RATE
+                    else ""
+                )
             ),
             "settings": settings,
             "model": str(m0),

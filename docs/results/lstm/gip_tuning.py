@@ -46,6 +46,8 @@ from cbmc.runner.practice import (
     sha256,
 )
 
+FRAME = str(default_frame())
+
 
 def rates(text: str) -> list[float]:
     """``--learning-rates``: comma-separated positive numbers."""
@@ -56,6 +58,43 @@ def rates(text: str) -> list[float]:
     if not values or min(values) <= 0.0:
         raise argparse.ArgumentTypeError(f"learning rates must be > 0: {text!r}")
     return values
+
+
+def evaluate(
+    label: str,
+    model: Path,
+    container: str,
+    out: Path,
+    workers: int,
+    options: tuple[tuple[str, object], ...],
+    largest_ml: float,
+) -> dict[str, object]:
+    """``model`` pours the campaign's ``POURS`` evaluation contexts of ``container`` (ledger
+    ``out/episodes.jsonl``, pours named ``label``_...), split at M0's largest fill."""
+    specs = pour_specs(label, "lstm", (container,), POURS, SEED, str(model), FRAME, options)
+    return split_by_fill(run_series(specs, out / "episodes.jsonl", workers), largest_ml)
+
+
+def verify(
+    model: Path,
+    container: str,
+    where: Path,
+    first: int,
+    pours: int,
+    workers: int,
+    options: tuple[tuple[str, object], ...],
+) -> dict[str, object]:
+    """``model`` practises practice contexts ``first`` .. ``first + pours - 1`` (not kept;
+    ledger ``where/verify.jsonl``); what the robot weighs of them and the glass's error."""
+    specs = practice_specs(container, pours, str(model), where, SEED, first)
+    specs = [replace(s, frame_path=FRAME, options=options, record=None) for s in specs]
+    done = run_series(specs, where / "verify.jsonl", workers)
+    return {
+        "contexts": [first, first + pours - 1],
+        "pours": len(done),
+        "scale_error_ml": round(series_error_ml(done), 2) if done else None,
+        "mean_abs_error_ml": round(mean(abs(x["error_ml"]) for x in done), 2) if done else None,
+    }
 
 
 def main() -> None:
@@ -89,7 +128,6 @@ def main() -> None:
         "training_largest_v_initial_ml": largest,
         **dict(options),
     }
-    frame = str(default_frame())
     for rate in args.learning_rates:
         label = f"lr-{rate:g}"
         model = args.out / label / "model.npz"
@@ -97,25 +135,16 @@ def main() -> None:
             print(f"{label}: fine-tuning M0 on {len(pours)} pours, {epochs} epochs", flush=True)
             provenance = {"gip": "batch", "container": args.container, "seed": SEED}
             fine_tune(M0, pours, model, provenance, rate, epochs, SEED)  # as gip_practice.py
-        specs = pour_specs(
-            label, "lstm", (args.container,), POURS, SEED, str(model), frame, options
-        )
-        lines = run_series(specs, args.out / "episodes.jsonl", args.workers)
-        result[label] = {"learning_rate": rate, **split_by_fill(lines, largest)}
+        result[label] = {
+            "learning_rate": rate,
+            **evaluate(label, model, args.container, args.out, args.workers, options, largest),
+        }
         if args.verify:
             where = args.out / label
             first = len(pours)  # the practice contexts after the ones it was tuned on
-            specs = practice_specs(args.container, args.verify, str(model), where, SEED, first)
-            specs = [replace(s, frame_path=frame, options=options, record=None) for s in specs]
-            done = run_series(specs, where / "verify.jsonl", args.workers)
-            result[label]["verify"] = {
-                "contexts": [first, first + args.verify - 1],
-                "pours": len(done),
-                "scale_error_ml": round(series_error_ml(done), 2) if done else None,
-                "mean_abs_error_ml": round(mean(abs(x["error_ml"]) for x in done), 2)
-                if done
-                else None,
-            }
+            result[label]["verify"] = verify(
+                model, args.container, where, first, args.verify, args.workers, options
+            )
         (args.out / "gip-tuning.json").write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result, indent=1))
 
