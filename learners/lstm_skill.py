@@ -12,6 +12,7 @@ the ``lstm`` extra); ``from_weights`` runs a weights file without it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -29,13 +30,25 @@ its pour over, until the 40 s limit: docs/results/lstm/finish/finish.json)."""
 
 class PouringLSTM(ScaleTiltSkill):
     """The peephole LSTM pouring skill (see the module); ``training``: keyword arguments of
-    ``cbmc.learners.lstm_training.TrainingSettings`` for ``fit``."""
+    ``cbmc.learners.lstm_training.TrainingSettings`` for ``fit``; ``goal_offset_ml``: the
+    network is asked for v_desired - this [ml] (ours, beyond paper 000: a model that pours
+    too much by the same amount everywhere, as weighed by the scale over its practice pours,
+    ``cbmc.runner.practice.goal_offset_ml``, is asked for that much less; 0: the paper's)."""
 
-    def __init__(self, relabel: bool = True, training: dict[str, Any] | None = None, **skill: Any):
+    def __init__(
+        self,
+        relabel: bool = True,
+        training: dict[str, Any] | None = None,
+        goal_offset_ml: float = 0.0,
+        **skill: Any,
+    ):
         skill.setdefault("finish_share", FINISH_SHARE)
         super().__init__(**self.held_low(skill))
+        if not math.isfinite(goal_offset_ml):
+            raise ValueError(f"goal_offset_ml must be finite, not {goal_offset_ml}")
         self.relabel = relabel
         self.training = dict(training or {})
+        self.goal_offset_ml = float(goal_offset_ml)
 
     @classmethod
     def from_weights(cls, path: str | Path, **skill: Any) -> PouringLSTM:
@@ -58,7 +71,8 @@ class PouringLSTM(ScaleTiltSkill):
             self._cell, self._cell_of = PeepholeCell(weights), weights
         self._cell.reset()
         c = self.context_
-        self._setting = (c["cup_height_m"], c["kappa_1_m"], c["volume_ml"], c["v_desired_ml"])
+        asked = max(c["v_desired_ml"] - self.goal_offset_ml, 0.0)
+        self._setting = (c["cup_height_m"], c["kappa_1_m"], c["volume_ml"], asked)
 
     def command(self, tilt_rad: float, volume_ml: float) -> float:
         return self._cell.step_floats((tilt_rad, volume_ml, *self._setting))

@@ -659,3 +659,31 @@ def test_the_learning_rate_flags_reach_gip_and_the_campaign_records_its_own(
     told.clear()
     assert main([*argv, "--out", str(old)]) == 0
     assert told == [practice.FINE_TUNE_LEARNING_RATE] * 4
+
+
+def test_a_goal_offset_asks_the_network_for_that_much_less_and_is_what_the_scale_weighed():
+    """With goal_offset_ml = 8 a goal of 50 ml pours as the plain skill pours a goal of 42:
+    the same commands, step by step; the offset is the practices' mean scale - goal."""
+    from cbmc.runner.practice import goal_offset_ml
+
+    weights = random_weights(seed=7)
+
+    def commands(skill: PouringLSTM, goal_ml: float) -> list[float]:
+        """The network's tilt rates [rad/s] over a made-up pour."""
+        skill.weights_ = weights
+        skill.reset({**CONTEXT, "v_desired_ml": goal_ml})
+        skill.begin_phase("drink-1", STREAMED)
+        return [skill.command(0.01 * k, 0.3 * k) for k in range(120)]
+
+    offset = commands(PouringLSTM(goal_offset_ml=8.0), 50.0)
+    assert offset == commands(PouringLSTM(), 42.0)
+    assert offset != commands(PouringLSTM(), 50.0)
+    assert commands(PouringLSTM(goal_offset_ml=80.0), 50.0) == commands(PouringLSTM(), 0.0)
+    with pytest.raises(ValueError, match="goal_offset_ml must be finite"):
+        PouringLSTM(goal_offset_ml=math.nan)
+    lines = [{"scale_ml": 108.0, "v_desired_ml": 100.0}, {"scale_ml": 196.0, "v_desired_ml": 200.0}]
+    assert goal_offset_ml(lines) == pytest.approx(2.0)
+    from cbmc.errors import CbmcError
+
+    with pytest.raises(CbmcError, match="at least one practice pour"):
+        goal_offset_ml([])

@@ -250,6 +250,16 @@ def series_error_ml(lines: Sequence[dict[str, Any]]) -> float:
     return float(np.mean([abs(line["scale_ml"] - line["v_desired_ml"]) for line in lines]))
 
 
+def goal_offset_ml(lines: Sequence[dict[str, Any]]) -> float:
+    """How much a model pours over its goals, as the robot weighs it: mean (scale reading -
+    goal) [ml] of its practice pours (``PouringLSTM``'s ``goal_offset_ml``; ours, beyond
+    paper 000). The scale also weighs what lands on the glass's rim, so the glass comes out
+    about that much short of a goal asked for this way."""
+    if not lines:
+        raise CbmcError("a goal offset needs at least one practice pour")
+    return float(np.mean([line["scale_ml"] - line["v_desired_ml"] for line in lines]))
+
+
 def _options_provenance(options: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
     """The skill's options for a provenance (none: nothing)."""
     return {"skill_options": dict(options)} if options else {}

@@ -6,13 +6,18 @@ weighs them (mean |scale - goal|: Algorithm 1's check of MODEL); MODEL is fine-t
 on all the practices so far, relabelled (``cbmc.runner.practice.fine_tune`` at
 ``--learning-rate``, 10 epochs a practice pour as the paper), and the new model pours the
 campaign's 15 evaluation contexts and, with ``--verify M``, practises the M practice contexts
-after the round's (not kept), as ``gip_tuning.py`` does.
+after the round's (not kept), as ``gip_tuning.py`` does. Ours, beside it: MODEL asked for
+each goal less what the scale weighed the round's practices over theirs
+(``cbmc.runner.practice.goal_offset_ml``, ``PouringLSTM``'s ``goal_offset_ml``) pours the
+same contexts. With ``--verify``, MODEL practises the verification contexts too, so the
+robot keeps what it weighs closest to the goals of the three (``robot_keeps``).
 Why: fine-tuned once at 1e-3 on 36 practices, the measuring cup's pours over-pour by 5 ml
 (gip-tuning.json); Algorithm 1's next round practises with that model, so its relabelled
 pours hold the model's own over-pour.
 
 Writes under OUT: ``round/practice.jsonl`` and ``round/practice.h5`` (the round's practices),
-``model.npz``, ``episodes.jsonl`` (resumes), ``verify.jsonl`` and ``gip-round.json``.
+``model.npz``, ``episodes.jsonl`` (resumes), ``verify.jsonl`` (the new model's),
+``base/verify.jsonl`` (MODEL's), ``calibrated/verify.jsonl`` and ``gip-round.json``.
 
     python docs/results/lstm/gip_round.py \
         docs/results/lstm/gip-tuning/measuring-cup/lr-0.001/model.npz \
@@ -40,6 +45,7 @@ from cbmc.runner.practice import (
     EPOCHS_PER_POUR,
     FINE_TUNE_LEARNING_RATE,
     fine_tune,
+    goal_offset_ml,
     practice_specs,
     run_series,
     series_error_ml,
@@ -69,7 +75,7 @@ def main() -> None:
     earlier = read_sequence_set(args.practice).pours
     options = () if args.finish_share is None else (("finish_share", args.finish_share),)
     first = len(earlier)  # the practice contexts after the ones MODEL was tuned on
-    where = args.out / "round"
+    where, base, cal = args.out / "round", args.out / "base", args.out / "calibrated"
     specs = practice_specs(
         args.container, args.pours, str(args.model), where, SEED, first, FRAME, options
     )
@@ -104,13 +110,29 @@ def main() -> None:
         "training_largest_v_initial_ml": largest,
         **dict(options),
     }
-    result["evaluation"] = evaluate(
-        "round", model, args.container, args.out, args.workers, options, largest
+    offset = goal_offset_ml(lines)
+    calibrated = (*options, ("goal_offset_ml", offset))
+    result["goal_offset_ml"] = round(offset, 2)
+    candidates = (  # what the round offers: key, its pours' label (None: poured before,
+        # gip_tuning.py), model, the skill's options, the folder of its verification
+        ("new model", "round", model, options, args.out),
+        ("MODEL", None, args.model, options, base),
+        ("MODEL asked for the goal - goal_offset_ml", "calibrated", args.model, calibrated, cal),
     )
+    for key, label, which, told, _ in candidates:
+        if label is not None:
+            result[f"evaluation, {key}"] = evaluate(
+                label, which, args.container, args.out, args.workers, told, largest
+            )
     if args.verify:
-        result["verify"] = verify(
-            model, args.container, args.out, first + args.pours, args.verify, args.workers, options
-        )
+        after = first + args.pours
+        for key, _, which, told, where in candidates:
+            result[f"verify, {key}"] = verify(
+                which, args.container, where, after, args.verify, args.workers, told
+            )
+        result["robot_keeps"] = min(
+            (result[f"verify, {key}"]["scale_error_ml"], key) for key, *_ in candidates
+        )[1]
     (args.out / "gip-round.json").write_text(json.dumps(result, indent=1) + "\n")
     print(json.dumps(result, indent=1))
 
