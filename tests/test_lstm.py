@@ -459,6 +459,7 @@ def test_gradual_gip_fine_tunes_on_all_practice_so_far_until_satisfactory(tmp_pa
         "m0.npz", "wine-bottle", 2, tmp_path, satisfactory_ml=5.0, rounds=3
     )
     assert [r["scale_error_ml"] for r in result["rounds"]] == [30.0, 12.0, 3.0]
+    assert [r["goal_offset_ml"] for r in result["rounds"]] == [30.0, 12.0, 3.0]  # all over
     assert [len(t) for t in tuned_on] == [2, 4]  # the second fine-tuning sees both rounds
     assert result["model"].endswith("model-2.npz")  # the model that was satisfactory
     names = [p for t in tuned_on for p in t]

@@ -7,14 +7,15 @@ it stopped (the ledger's helpers of ``cbmc.runner.evaluation.campaign``). A spec
 
 GiP (Sec. III-B, Algorithm 1): the robot practises in the new container with model M, the
 practice recordings are relabelled (v_desired := what the scale read at the end:
-``cbmc.learners.lstm_training.pour_arrays``) and M is fine-tuned on them (learning rate
-1e-4 unless told, epochs = 10 x the number of practice pours, as the paper). ``gip_batch``:
-one round of ``pours`` practices, one fine-tuning. ``gip_gradual``: rounds of ``pours`` practices;
-each round's mean |error| (the scale's reading against the goal: what the robot can weigh)
-verifies the model that poured it; below ``satisfactory_ml`` it stops, otherwise the round's
-pours join the data and the model is fine-tuned again, at most ``rounds`` times. Every
-fine-tuned model is a new weights file whose provenance names its base model (path and
-SHA-256), the practice pours and the settings.
+``cbmc.learners.lstm_training.pour_arrays``) and M is fine-tuned on them (learning rate 1e-4
+unless told, epochs = 10 x the number of practice pours, as the paper). ``gip_batch``: one
+round of ``pours`` practices, one fine-tuning. ``gip_gradual``: rounds of ``pours``
+practices; each round's mean |error| (the scale's reading against the goal: what the robot
+can weigh) verifies the model that poured it (its signed mean, ``goal_offset_ml``, is in the
+result too); below ``satisfactory_ml`` it stops, otherwise the round's pours join the data
+and the model is fine-tuned again, at most ``rounds`` times. Every fine-tuned model is a new
+weights file whose provenance names its base model (path and SHA-256), the practice pours
+and the settings.
 """
 
 from __future__ import annotations
@@ -303,6 +304,7 @@ def gip_batch(
         "practice_pours": len(lines),
         "practice_failed": len(specs) - len(lines),
         "practice_scale_error_ml": round(series_error_ml(lines), 2) if lines else None,
+        "practice_goal_offset_ml": round(goal_offset_ml(lines), 2) if lines else None,
     }
 
 
@@ -337,6 +339,7 @@ def gip_gradual(
                 "model": model,
                 "practice_pours": len(lines),
                 "scale_error_ml": round(error, 2),
+                "goal_offset_ml": round(goal_offset_ml(lines), 2) if lines else None,
             }
         )
         if error < satisfactory_ml or k == rounds:
