@@ -355,6 +355,7 @@ def _practice(args: argparse.Namespace) -> int:
 
     from cbmc.runner.practice import (
         FINE_TUNE_LEARNING_RATE,
+        calibrate,
         gip_batch,
         gip_gradual,
         skill_options,
@@ -366,24 +367,26 @@ def _practice(args: argparse.Namespace) -> int:
     base = _weights(args.weights)
     options = skill_options(args.surge_guard, args.finish_share)
     rate = FINE_TUNE_LEARNING_RATE if args.learning_rate is None else args.learning_rate
+    out = Path(args.out)
+    pours = args.pours or (36 if args.mode == "batch" else 10)  # paper 000's
     if args.mode == "batch":
-        pours = 36 if args.pours is None else args.pours
         result = gip_batch(
             base,
             container,
             pours,
-            Path(args.out),
+            out,
             args.seed,
             args.workers,
             options=options,
             learning_rate=rate,
         )
+        drawn = pours
     else:
         result = gip_gradual(
             base,
             container,
-            10 if args.pours is None else args.pours,
-            Path(args.out),
+            pours,
+            out,
             args.satisfactory_ml,
             args.rounds,
             args.seed,
@@ -391,7 +394,19 @@ def _practice(args: argparse.Namespace) -> int:
             options=options,
             learning_rate=rate,
         )
-    write_json(Path(args.out) / "practice.json", result)
+        drawn = pours * len(result["rounds"])
+    if args.calibrate is not None:  # on practice contexts after every one drawn so far
+        result["calibration"] = calibrate(
+            result["model"],
+            container,
+            drawn,
+            args.calibrate,
+            out,
+            args.seed,
+            args.workers,
+            options=options,
+        )
+    write_json(out / "practice.json", result)
     print(json.dumps(result))
     return 0
 
@@ -782,6 +797,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--learning-rate",
         type=arguments.learning_rate,
         help="the fine-tuning's learning rate (default: paper 000's, 1e-4)",
+    )
+    practice.add_argument(
+        "--calibrate",
+        type=arguments.count,
+        metavar="N",
+        help="then N more practices with the fine-tuned model and model-calibrated.npz, asked "
+        "for each goal less what the scale weighed them over (ours, beyond paper 000)",
     )
     practice.add_argument("--workers", type=arguments.count, default=1)
     practice.add_argument("--seed", type=arguments.seed, default=0)

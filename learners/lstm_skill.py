@@ -52,9 +52,14 @@ class PouringLSTM(ScaleTiltSkill):
 
     @classmethod
     def from_weights(cls, path: str | Path, **skill: Any) -> PouringLSTM:
-        """The skill running the weights in ``path`` (``cbmc.learners.lstm.save_weights``)."""
+        """The skill running the weights in ``path`` (``cbmc.learners.lstm.save_weights``);
+        a calibrated model's offset (``cbmc.runner.practice.calibrate``: its provenance's
+        ``calibration.goal_offset_ml``) is its ``goal_offset_ml`` unless ``skill`` gives one."""
+        weights = load_weights(path)
+        calibration = weights.provenance.get("calibration", {})
+        skill.setdefault("goal_offset_ml", float(calibration.get("goal_offset_ml", 0.0)))
         learner = cls(**skill)
-        learner.weights_ = load_weights(path)
+        learner.weights_ = weights
         return learner
 
     def fit(self, sequences: Sequence[Pour]) -> PouringLSTM:

@@ -688,3 +688,79 @@ def test_a_goal_offset_asks_the_network_for_that_much_less_and_is_what_the_scale
 
     with pytest.raises(CbmcError, match="at least one practice pour"):
         goal_offset_ml([])
+
+
+def test_calibration_weighs_new_practices_and_the_calibrated_file_pours_asking_less(
+    tmp_path, monkeypatch
+):
+    """``calibrate``: the model practises contexts after those drawn, not recorded; the
+    calibrated file is the same network, and ``from_weights`` asks each goal less by the
+    mean scale - goal it weighed (a skill told an offset keeps its own)."""
+    from cbmc.runner import practice
+
+    base = tmp_path / "tuned.npz"
+    save_weights(replace(random_weights(seed=8), provenance={"gip": "batch"}), base)
+    ran = []
+
+    def fake_series(specs, ledger, *args):
+        ran.extend(specs)
+        over = iter([6.0, 10.0, 8.0])
+        return [
+            {
+                "name": s.name,
+                "scale_ml": s.context.v_desired_ml + next(over),
+                "v_desired_ml": s.context.v_desired_ml,
+            }
+            for s in specs
+        ]
+
+    monkeypatch.setattr(practice, "run_series", fake_series)
+    result = practice.calibrate(base, "measuring-cup", 36, 3, tmp_path / "gip")
+    assert [s.name[-4:] for s in ran] == ["0036", "0037", "0038"]
+    assert all(s.record is None and s.weights == str(base) for s in ran)
+    assert result["goal_offset_ml"] == 8.0 and result["pours"] == 3
+    calibrated = load_weights(result["model"])
+    assert calibrated.provenance["gip"] == "batch"  # the base's provenance, and the calibration
+    assert calibrated.provenance["calibration"]["goal_offset_ml"] == 8.0
+    assert calibrated.provenance["calibration"]["model_sha256"] == practice.sha256(base)
+    np.testing.assert_array_equal(calibrated.w, load_weights(base).w)
+    assert PouringLSTM.from_weights(result["model"]).goal_offset_ml == 8.0
+    assert PouringLSTM.from_weights(result["model"], goal_offset_ml=0.0).goal_offset_ml == 0.0
+    assert PouringLSTM.from_weights(base).goal_offset_ml == 0.0
+
+
+@pytest.mark.parametrize(
+    ("mode", "given", "drawn"), [("batch", [], 36), ("gradual", ["--pours", "4"], 8)]
+)
+def test_cbmc_practice_calibrates_on_contexts_after_every_one_drawn(
+    tmp_path, monkeypatch, mode, given, drawn
+):
+    pytest.importorskip("torch")
+    from cbmc import cli
+    from cbmc.runner import practice
+
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=9), weights)
+    calls = []
+
+    def fake_gip(base, container, pours, out, *args, **kw):
+        out.mkdir(parents=True, exist_ok=True)
+        rounds = [{"round": 0}, {"round": 1}]  # gradual: two rounds of practices drawn
+        return {"mode": mode, "model": str(base), "rounds": rounds}
+
+    def fake_calibrate(model, container, first, pours, out, *args, **kw):
+        calls.append((first, pours))
+        return {"model": str(out / "model-calibrated.npz"), "goal_offset_ml": 1.0}
+
+    for name in ("gip_batch", "gip_gradual"):
+        monkeypatch.setattr(practice, name, fake_gip)
+    monkeypatch.setattr(practice, "calibrate", fake_calibrate)
+    out = tmp_path / "out"
+    argv = ["practice", "--container", "measuring-cup", "--weights", str(weights), "--mode", mode]
+    assert cli.main([*argv, *given, "--out", str(out), "--calibrate", "5"]) == 0
+    assert calls == [(drawn, 5)]
+    assert (out / "practice.json").exists()
+    import json
+
+    assert json.loads((out / "practice.json").read_text())["calibration"]["goal_offset_ml"] == 1.0
+    assert cli.main([*argv, *given, "--out", str(out)]) == 0 and len(calls) == 1  # not asked

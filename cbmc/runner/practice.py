@@ -261,6 +261,54 @@ def goal_offset_ml(lines: Sequence[dict[str, Any]]) -> float:
     return float(np.mean([line["scale_ml"] - line["v_desired_ml"] for line in lines]))
 
 
+def calibrate(
+    model: str | Path,
+    container: str,
+    first: int,
+    pours: int,
+    out: Path,
+    seed: int = 0,
+    workers: int = 1,
+    progress: bool = True,
+    frame: str | None = None,
+    executor: str = "process",
+    options: tuple[tuple[str, Any], ...] = (),
+) -> dict[str, Any]:
+    """Ours, beyond paper 000: ``model`` practises practice contexts ``first`` .. ``first +
+    pours - 1`` (not recorded; ledger ``out/calibration.jsonl``), and ``out/model-calibrated.npz``
+    is the same network with the robot's measure of its over-pour, ``goal_offset_ml``, in its
+    provenance (``calibration``), which ``PouringLSTM.from_weights`` asks each goal less by."""
+    from cbmc.learners.lstm import load_weights, save_weights
+
+    out = Path(out)
+    specs = practice_specs(container, pours, str(model), out, seed, first, frame, options)
+    specs = [replace(s, record=None) for s in specs]
+    lines = run_series(specs, out / "calibration.jsonl", workers, progress, executor)
+    if not lines:
+        raise CbmcError(f"no calibration pour ran: see {out / 'calibration.errors.jsonl'}")
+    offset = goal_offset_ml(lines)
+    weights = load_weights(model)
+    calibration = {
+        "goal_offset_ml": offset,
+        "model": str(model),
+        "model_sha256": sha256(model),
+        "practice_pours": [line["name"] for line in lines],
+        "scale_error_ml": series_error_ml(lines),
+    }
+    calibrated = out / "model-calibrated.npz"
+    out.mkdir(parents=True, exist_ok=True)
+    save_weights(
+        replace(weights, provenance={**weights.provenance, "calibration": calibration}), calibrated
+    )
+    return {
+        "model": str(calibrated),
+        "goal_offset_ml": round(offset, 2),
+        "pours": len(lines),
+        "failed": len(specs) - len(lines),
+        "scale_error_ml": round(series_error_ml(lines), 2),
+    }
+
+
 def _options_provenance(options: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
     """The skill's options for a provenance (none: nothing)."""
     return {"skill_options": dict(options)} if options else {}
