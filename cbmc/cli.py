@@ -345,6 +345,7 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
         surge_guard=args.surge_guard,
         finish_share=args.finish_share,
         **({} if args.gip_learning_rate is None else {"gip_learning_rate": args.gip_learning_rate}),
+        calibrate_pours=args.calibrate or 0,
     )
     failed = summary["pours_failed_to_run"]
     return _campaign_report(args, "tables.md", failed, "pours", summary["headline"])
@@ -450,6 +451,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         ("--surge-guard", args.surge_guard),
         ("--finish-share", args.finish_share),
         ("--gip-learning-rate", args.gip_learning_rate),
+        ("--calibrate", args.calibrate),
     )
     for flag, given in lstm_only:
         if given not in (None, False) and args.learner != "lstm":
@@ -744,6 +746,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--gip-learning-rate",
         type=arguments.learning_rate,
         help="lstm: every GiP fine-tuning's learning rate (default: paper 000's, 1e-4)",
+    )
+    evaluate.add_argument(
+        "--calibrate",
+        type=arguments.count,
+        metavar="N",
+        help="lstm: each batch GiP's model calibrated on N more practices, and Table III's "
+        "after-GiP pours with it (cbmc practice --calibrate; ours, beyond paper 000)",
     )
     evaluate.add_argument("--workers", type=arguments.count, default=1)
     evaluate.add_argument("--executor", choices=["process", "ray"], default="process")

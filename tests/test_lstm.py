@@ -764,3 +764,46 @@ def test_cbmc_practice_calibrates_on_contexts_after_every_one_drawn(
 
     assert json.loads((out / "practice.json").read_text())["calibration"]["goal_offset_ml"] == 1.0
     assert cli.main([*argv, *given, "--out", str(out)]) == 0 and len(calls) == 1  # not asked
+
+
+def test_the_campaign_s_after_gip_pours_run_the_calibrated_models(tmp_path, monkeypatch):
+    import json
+
+    from cbmc.cli import main
+    from cbmc.runner.evaluation import pours
+
+    pytest.importorskip("torch")
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=10), weights)
+    specs, calibrated = [], []
+
+    def fake_series(these, ledger, *args):
+        specs.extend(these)
+        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
+        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
+        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
+
+    def fake_batch(base, container, n, out, *args, **kw):
+        return {"mode": "batch", "model": f"{container}.npz"}
+
+    def fake_calibrate(model, container, first, n, out, *args):
+        calibrated.append((model, first, n))
+        return {"model": f"{container}-calibrated.npz", "goal_offset_ml": 2.0}
+
+    monkeypatch.setattr(pours, "run_series", fake_series)
+    monkeypatch.setattr(pours, "gip_batch", fake_batch)
+    monkeypatch.setattr(pours, "gip_gradual", lambda *a, **k: {"mode": "gradual", "rounds": []})
+    monkeypatch.setattr(pours, "calibrate", fake_calibrate)
+    out = tmp_path / "c"
+    argv = ["evaluate", "--learner", "lstm", "--episodes", "1", "--weights", str(weights)]
+    assert main([*argv, "--practice", "4", "--calibrate", "3", "--out", str(out)]) == 0
+    assert calibrated == [(f"{c}.npz", 4, 3) for c in pours.NOVEL]
+    after = {s.weights for s in specs if s.name.startswith("gip-")}
+    assert after == {f"{c}-calibrated.npz" for c in pours.NOVEL}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"]["calibrate_pours"] == 3
+    assert summary["made_by"].endswith("--calibrate 3")
+    assert summary["gip_batch"]["measuring-cup"]["calibration"]["goal_offset_ml"] == 2.0
+    assert (
+        main(["evaluate", "--learner", "rf", "--calibrate", "3", "--out", str(tmp_path / "r")]) == 2
+    )

@@ -38,6 +38,7 @@ from cbmc.runner.pour_trial import default_frame, draw_pour_context
 from cbmc.runner.practice import (
     FINE_TUNE_LEARNING_RATE,
     PourSpec,
+    calibrate,
     gip_batch,
     gip_gradual,
     run_series,
@@ -62,6 +63,7 @@ SETTINGS_BEFORE = {
     "surge_guard": False,
     "finish_share": FINISH_SHARE,
     "gip_learning_rate": FINE_TUNE_LEARNING_RATE,
+    "calibrate_pours": 0,
 }
 """What a campaign written before these settings existed ran with (it resumes as such)."""
 EVAL_STREAM = 0x0E7A  # evaluation contexts apart from the practices' and demonstrations'
@@ -283,6 +285,7 @@ def evaluate_lstm(
     surge_guard: bool = False,
     finish_share: float | None = None,
     gip_learning_rate: float = FINE_TUNE_LEARNING_RATE,
+    calibrate_pours: int = 0,
 ) -> dict[str, Any]:
     """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``.
     ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``);
@@ -290,8 +293,11 @@ def evaluate_lstm(
     (``cbmc.learners.surge_guard``, ours, not paper 000's); ``finish_share``: the LSTM
     skill's (None: ``PouringLSTM``'s default, ``FINISH_SHARE``); the constant-velocity
     baselines stay the paper's rules, without either; ``gip_learning_rate``: every GiP
-    fine-tuning's (default the paper's 1e-4)."""
-    if min(pours, practice, round_pours, epochs, workers) < 1 or rounds < 0:
+    fine-tuning's (default the paper's 1e-4); ``calibrate_pours`` > 0: each batch GiP's
+    model is calibrated on that many more practices (``cbmc.runner.practice.calibrate``;
+    ours) and Table III's after-GiP pours run the calibrated model (gradual GiP, Table IV,
+    stays the paper's)."""
+    if min(pours, practice, round_pours, epochs, workers) < 1 or min(rounds, calibrate_pours) < 0:
         raise CbmcError(
             "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1"
         )
@@ -309,6 +315,7 @@ def evaluate_lstm(
         "surge_guard": surge_guard,
         "finish_share": FINISH_SHARE if finish_share is None else float(finish_share),
         "gip_learning_rate": float(gip_learning_rate),
+        "calibrate_pours": int(calibrate_pours),
     }
     options = skill_options(surge_guard, finish_share)
     frame_path = str(frame or default_frame())
@@ -337,6 +344,21 @@ def evaluate_lstm(
         for c in NOVEL:
             gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress, **run)
             model = gip[c]["model"]
+            if calibrate_pours:  # on the practice contexts after the batch's
+                gip[c]["calibration"] = calibrate(
+                    model,
+                    c,
+                    practice,
+                    calibrate_pours,
+                    out / "gip" / c,
+                    seed,
+                    workers,
+                    progress,
+                    frame_path,
+                    executor,
+                    options,
+                )
+                model = gip[c]["calibration"]["model"]
             specs += pour_specs(f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path, options)
         lines = run_series(specs, ledger, workers, progress, executor)
         gradual = gip_gradual(
@@ -372,6 +394,7 @@ def evaluate_lstm(
                     if gip_learning_rate != FINE_TUNE_LEARNING_RATE
                     else ""
                 )
+                + (f" --calibrate {calibrate_pours}" if calibrate_pours else "")
             ),
             "settings": settings,
             "model": str(m0),
