@@ -299,7 +299,8 @@ def evaluate_lstm(
     stays the paper's)."""
     if min(pours, practice, round_pours, epochs, workers) < 1 or min(rounds, calibrate_pours) < 0:
         raise CbmcError(
-            "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1"
+            "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1, "
+            "--rounds and --calibrate >= 0"
         )
     out = Path(out)
     settings = {
