@@ -7,8 +7,10 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -481,6 +483,19 @@ def test_practice_without_torch_says_how_to_install_it(tmp_path):
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
+def _converged_series(seen: list) -> Callable[..., list[dict[str, Any]]]:
+    """A stand-in for ``run_series`` in the campaign's wiring tests: every spec a pour that
+    converged 1 ml over its goal; the specs it was given go to ``seen``."""
+
+    def fake_series(these, ledger, *args):
+        seen.extend(these)
+        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
+        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
+        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
+
+    return fake_series
+
+
 SKILL_FLAGS = [  # the flag, the skill's options it gives, the campaign's setting and value
     (["--surge-guard"], (("surge_guard", True),), "surge_guard", True),
     (["--finish-share", "0.9"], (("finish_share", 0.9),), "finish_share", 0.9),
@@ -527,12 +542,6 @@ def test_the_lstm_campaign_s_skill_options_reach_the_lstm_s_pours_not_the_baseli
     save_weights(random_weights(seed=5), weights)
     specs, practised = [], []
 
-    def fake_series(these, ledger, *args):
-        specs.extend(these)
-        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
-        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
-        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
-
     def fake_batch(base, container, n, out, *args, options=(), **kw):
         practised.append(options)
         return {"mode": "batch", "model": str(base)}
@@ -541,7 +550,7 @@ def test_the_lstm_campaign_s_skill_options_reach_the_lstm_s_pours_not_the_baseli
         practised.append(options)
         return {"mode": "gradual", "rounds": []}
 
-    monkeypatch.setattr(pours, "run_series", fake_series)
+    monkeypatch.setattr(pours, "run_series", _converged_series(specs))
     monkeypatch.setattr(pours, "gip_batch", fake_batch)
     monkeypatch.setattr(pours, "gip_gradual", fake_gradual)
     out = tmp_path / "c"
@@ -620,15 +629,10 @@ def test_the_learning_rate_flags_reach_gip_and_the_campaign_records_its_own(
         Path(out).mkdir(parents=True, exist_ok=True)
         return {"mode": "batch", "model": str(base), "rounds": []}
 
-    def fake_series(these, ledger, *args):
-        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
-        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
-        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
-
     for module in (practice, pours):
         monkeypatch.setattr(module, "gip_batch", fake_gip)
         monkeypatch.setattr(module, "gip_gradual", fake_gip)
-    monkeypatch.setattr(pours, "run_series", fake_series)
+    monkeypatch.setattr(pours, "run_series", _converged_series([]))
     argv = ["practice", "--container", "measuring-cup", "--weights", str(weights)]
     assert main([*argv, "--out", str(tmp_path / "p"), "--learning-rate", "1e-3"]) == 0
     assert main([*argv, "--out", str(tmp_path / "q"), "--mode", "gradual"]) == 0
@@ -777,12 +781,6 @@ def test_the_campaign_s_after_gip_pours_run_the_calibrated_models(tmp_path, monk
     save_weights(random_weights(seed=10), weights)
     specs, calibrated = [], []
 
-    def fake_series(these, ledger, *args):
-        specs.extend(these)
-        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
-        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
-        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
-
     def fake_batch(base, container, n, out, *args, **kw):
         return {"mode": "batch", "model": f"{container}.npz"}
 
@@ -790,7 +788,7 @@ def test_the_campaign_s_after_gip_pours_run_the_calibrated_models(tmp_path, monk
         calibrated.append((model, first, n))
         return {"model": f"{container}-calibrated.npz", "goal_offset_ml": 2.0}
 
-    monkeypatch.setattr(pours, "run_series", fake_series)
+    monkeypatch.setattr(pours, "run_series", _converged_series(specs))
     monkeypatch.setattr(pours, "gip_batch", fake_batch)
     monkeypatch.setattr(pours, "gip_gradual", lambda *a, **k: {"mode": "gradual", "rounds": []})
     monkeypatch.setattr(pours, "calibrate", fake_calibrate)
