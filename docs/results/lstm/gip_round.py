@@ -39,7 +39,7 @@ from fill_range import m0_training
 from gip_tuning import FRAME, evaluate, verify
 from self_practice import bundle
 
-from cbmc.arguments import share
+from cbmc.arguments import learning_rate, share
 from cbmc.learners.sequence_set import read_sequence_set
 from cbmc.runner.practice import (
     EPOCHS_PER_POUR,
@@ -60,7 +60,7 @@ def main() -> None:
     parser.add_argument("out", type=Path)
     parser.add_argument("--container", default="measuring-cup")
     parser.add_argument("--pours", type=int, default=12, help="the round's practices")
-    parser.add_argument("--learning-rate", type=float, default=FINE_TUNE_LEARNING_RATE)
+    parser.add_argument("--learning-rate", type=learning_rate, default=FINE_TUNE_LEARNING_RATE)
     parser.add_argument("--finish-share", type=share, help="the skill's finish (default 0.5)")
     parser.add_argument("--verify", type=int, default=0, help="practice pours weighed after")
     parser.add_argument("--workers", type=int, default=1)
@@ -70,8 +70,6 @@ def main() -> None:
             parser.error(f"no {what} at {path}")
     if args.pours < 1 or args.verify < 0 or args.workers < 1:
         parser.error("--pours and --workers must be >= 1, --verify >= 0")
-    if not args.learning_rate > 0.0:
-        parser.error(f"--learning-rate must be > 0, not {args.learning_rate}")
     earlier = read_sequence_set(args.practice).pours
     options = () if args.finish_share is None else (("finish_share", args.finish_share),)
     first = len(earlier)  # the practice contexts after the ones MODEL was tuned on
