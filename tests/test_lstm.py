@@ -719,14 +719,16 @@ def test_calibration_weighs_new_practices_and_the_calibrated_file_pours_asking_l
         ]
 
     monkeypatch.setattr(practice, "run_series", fake_series)
-    result = practice.calibrate(base, "measuring-cup", 36, 3, tmp_path / "gip")
+    told = (("finish_share", 0.9),)
+    result = practice.calibrate(base, "measuring-cup", 36, 3, tmp_path / "gip", options=told)
     assert [s.name[-4:] for s in ran] == ["0036", "0037", "0038"]
-    assert all(s.record is None and s.weights == str(base) for s in ran)
+    assert all(s.record is None and s.weights == str(base) and s.options == told for s in ran)
     assert result["goal_offset_ml"] == 8.0 and result["pours"] == 3
     calibrated = load_weights(result["model"])
     assert calibrated.provenance["gip"] == "batch"  # the base's provenance, and the calibration
     assert calibrated.provenance["calibration"]["goal_offset_ml"] == 8.0
     assert calibrated.provenance["calibration"]["model_sha256"] == practice.sha256(base)
+    assert calibrated.provenance["calibration"]["skill_options"] == {"finish_share": 0.9}
     np.testing.assert_array_equal(calibrated.w, load_weights(base).w)
     assert PouringLSTM.from_weights(result["model"]).goal_offset_ml == 8.0
     assert PouringLSTM.from_weights(result["model"], goal_offset_ml=0.0).goal_offset_ml == 0.0

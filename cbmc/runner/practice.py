@@ -277,7 +277,8 @@ def calibrate(
     """Ours, beyond paper 000: ``model`` practises practice contexts ``first`` .. ``first +
     pours - 1`` (not recorded; ledger ``out/calibration.jsonl``), and ``out/model-calibrated.npz``
     is the same network with the robot's measure of its over-pour, ``goal_offset_ml``, in its
-    provenance (``calibration``), which ``PouringLSTM.from_weights`` asks each goal less by."""
+    provenance (``calibration``, with the skill's ``options`` it was weighed with), which
+    ``PouringLSTM.from_weights`` asks each goal less by."""
     from cbmc.learners.lstm import load_weights, save_weights
 
     out = Path(out)
@@ -294,6 +295,7 @@ def calibrate(
         "model_sha256": sha256(model),
         "practice_pours": [line["name"] for line in lines],
         "scale_error_ml": series_error_ml(lines),
+        **_options_provenance(options),  # weighed with these: pour it with them
     }
     calibrated = out / "model-calibrated.npz"
     out.mkdir(parents=True, exist_ok=True)
