@@ -46,6 +46,7 @@ from cbmc.runner.practice import (
     FINE_TUNE_LEARNING_RATE,
     fine_tune,
     goal_offset_ml,
+    needs_tuning,
     practice_specs,
     run_series,
     series_error_ml,
@@ -84,7 +85,7 @@ def main() -> None:
     new = read_sequence_set(recorded).pours
     model = args.out / "model.npz"
     epochs = EPOCHS_PER_POUR * (len(earlier) + len(new))
-    if not model.exists():
+    if needs_tuning(model, args.learning_rate):  # a resume at another rate is refused
         print(f"fine-tuning on {len(earlier)} + {len(new)} pours, {epochs} epochs", flush=True)
         provenance = {"gip": "gradual", "container": args.container, "seed": SEED}
         fine_tune(args.model, [*earlier, *new], model, provenance, args.learning_rate, epochs, SEED)
