@@ -16,12 +16,17 @@ beside the opening; the opening itself bounds it (a narrow neck under a deep hea
     Q <= C_d * integral over the submerged part of the opening's disk of sqrt(2 g depth) dA
 
 (the orifice law; the smaller of weir and orifice governs, as where a drain's inlet passes
-from weir to orifice flow). Once the liquid covers the whole opening, the air that replaces
-it has to enter through the same opening against the outflow (a bottle glugs), and the
-outflow is held to the counter-current flooding limit of Wallis (1969, "One-dimensional
-two-phase flow"): sqrt(j_G*) + sqrt(j_L*) = C with j_k* = j_k sqrt(rho_k / (g D (rho_L -
-rho_G))), C = ``FLOODING_C``, the air's flux j_G equal to the liquid's j_L. Through the wine
-bottle's 19 mm neck that is 45.7 ml/s (750 ml in 16 s); a 10 cm cup's opening 2.9 l/s.
+from weir to orifice flow). Over the weir a particle leaves its lip point outwards, across
+the crest; under the orifice law it leaves as a jet does, normal to the opening (along the
+axis, out of the mouth) at Torricelli's sqrt(2 g h) of its point's head h. (Before, the
+orifice's outflow left each point of the wetted arc radially: a horizontal neck under the
+liquid sprayed sideways, half of it beside the glass.) Once the liquid covers the whole
+opening, the air that replaces it has to enter through the same opening against the outflow
+(a bottle glugs), and the outflow is held to the counter-current flooding limit of Wallis
+(1969, "One-dimensional two-phase flow"): sqrt(j_G*) + sqrt(j_L*) = C with j_k* = j_k
+sqrt(rho_k / (g D (rho_L - rho_G))), C = ``FLOODING_C``, the air's flux j_G equal to the
+liquid's j_L. Through the wine bottle's 19 mm neck that is 45.7 ml/s (750 ml in 16 s); a 10
+cm cup's opening 2.9 l/s.
 A container turned over faster than it could flow out (its level below the whole lip:
 nothing of the liquid lies inside it below the lip) empties through its opening as an
 orifice, Q = C_d pi r_lip^2 sqrt(2 g d), d the depth of the liquid hanging past the lip, under
@@ -169,8 +174,9 @@ class Reservoir:
             outwards = None
             # the opening bounds the weir: the orifice law over its submerged part
             orifice = self._orifice_m3_s(self.state.level_m - self._lip_z * up[2], sin_t)
-            if orifice < flow:
-                flow, speeds = orifice, speeds * (orifice / flow)
+            if orifice < flow:  # a jet through the opening, normal to it (Torricelli)
+                flow, speeds = orifice, np.sqrt(2.0 * self._g * head)
+                outwards = rotation[:, 2]  # along the axis, out of the mouth
             if self._flood_m3_s < flow and head.min() > 0.0:  # the opening drowned: it glugs
                 flow = self._flood_m3_s
                 speeds = flow / (LIQUID_SHARE_FLOODED * self._opening_m2) * _EVEN

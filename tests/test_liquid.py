@@ -126,6 +126,35 @@ def test_a_narrow_neck_passes_no_more_than_its_opening_as_an_orifice():
         assert reservoir.flow_m3_s == pytest.approx(orifice, rel=0.02), (theta_deg, head_m)
 
 
+def _emitted(profile: RevolutionProfile, theta_deg: float, head_m: float) -> np.ndarray:
+    """The velocities [m/s] (n, 3) of the particles a still reservoir releases in 0.2 s
+    tilted ``theta_deg`` about y, its surface ``head_m`` above the lip's lowest point."""
+    reservoir = _flow_at_head(profile, theta_deg, head_m)
+    rotation, out = _rotation(math.radians(theta_deg)), []
+    for _step in range(200):
+        out += reservoir.step(rotation, np.zeros(3), np.zeros(6), 0.001, lambda p, v: True)
+    assert len(out) >= 5
+    return np.array([e.velocity for e in out])
+
+
+def test_an_orifice_jets_along_the_axis_and_a_weir_spills_over_its_crest():
+    """Under the orifice law (the wine bottle's neck near horizontal, under 12 mm of head)
+    the particles leave along the axis at Torricelli's speed, none sideways (a neck that
+    sprayed across its opening spilled half of its pour beside the glass); over a cup's weir
+    (paper 002's cup at 60 deg, 6 mm of head) they leave outwards in the lip's plane, from
+    the wetted arc about its lowest point: down the slope."""
+    neck = container("wine-bottle").profile()
+    jet = _emitted(neck, 85.0, 0.012)
+    axis = _rotation(math.radians(85.0))[:, 2]
+    speed = np.linalg.norm(jet, axis=1)
+    np.testing.assert_allclose(jet @ axis, speed, rtol=1e-9)
+    assert np.all(speed <= math.sqrt(2 * 9.81 * 0.012) + 1e-9)
+    assert np.all(speed > 0.0)
+    crest = _emitted(PAPER_CUP, 60.0, 0.006)
+    assert np.all(np.abs(crest @ _rotation(math.radians(60.0))[:, 2]) < 1e-9)  # in its lip
+    assert np.all(crest[:, 0] > 0.0) and np.all(crest[:, 2] < 0.0)  # out and down
+
+
 @pytest.mark.parametrize("name", ["wine-bottle", "narrow-neck-bottle", "paper002-cup"])
 def test_the_liquid_stays_in_its_container_at_every_tilt(name):
     """The liquid's centre of mass (what the wrist feels) lies within the container, or at

@@ -72,8 +72,11 @@ def _site(rest: np.ndarray, glass: Any, rim_outer_m: float) -> str:
     return "table" if rest[2] < TABLE_M else "elsewhere"
 
 
-def spill_sites(container: str, index: int, lip_short_m: float) -> dict[str, Any]:
-    """One pour of the campaign's context ``m0_<container>_<index>``; its spilled particles."""
+def spill_sites(
+    container: str, index: int, lip_short_m: float, frame_path: str | None = None
+) -> dict[str, Any]:
+    """One pour of the campaign's context ``m0_<container>_<index>`` in the motion frame
+    ``frame_path`` (default: ``pour-stream.yaml``); its spilled particles."""
     from cbmc.learners.lstm_skill import PouringLSTM
     from cbmc.motion_frame import load_motion_frame
     from cbmc.robots.containers import GLASS
@@ -82,7 +85,7 @@ def spill_sites(container: str, index: int, lip_short_m: float) -> dict[str, Any
 
     context = draw_pour_context(container, SEED, index, EVAL_STREAM)
     skill = PouringLSTM.from_weights(M0, lip_short_m=lip_short_m)
-    frame = load_motion_frame(default_frame()).bind({}, use_defaults=True)
+    frame = load_motion_frame(frame_path or default_frame()).bind({}, use_defaults=True)
     made: list[SpillWatch] = []
 
     def watchers(plant: Any) -> list[Any]:
@@ -159,10 +162,11 @@ def main() -> None:
     parser.add_argument("--pours", type=int, default=3, help="the first N contexts of each")
     parser.add_argument("--lip-short", default="0.025", help="comma-separated [m]")
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--frame", help="the pours' motion frame (default: pour-stream.yaml)")
     args = parser.parse_args()
     containers = args.containers.split(",")
     lips = [float(x) for x in args.lip_short.split(",")]
-    tasks = [(c, i, lip) for lip in lips for c in containers for i in range(args.pours)]
+    tasks = [(c, i, lip, args.frame) for lip in lips for c in containers for i in range(args.pours)]
     with ProcessPoolExecutor(args.workers) as pool:
         pours = list(pool.map(spill_sites, *zip(*tasks, strict=True)))
     summary = {
@@ -172,7 +176,7 @@ def main() -> None:
     report = {
         "made_by": f"python docs/results/lstm/spill_sites.py {args.out} --containers "
         f"{args.containers} --pours {args.pours} --lip-short {args.lip_short} "
-        f"--workers {args.workers}",
+        f"--workers {args.workers}" + (f" --frame {args.frame}" if args.frame else ""),
         "summary_by_lip_short_m": summary,
         "pours": pours,
     }
