@@ -11,7 +11,8 @@ degrees dump its body of liquid through the neck at up to litres a second.
    ``--calibrate M`` that model, calibrated on M practice contexts after GiP's
    (``cbmc practice --calibrate``; ours), pours them too (``cal-<container>_...``).
 3. ``against-campaign.json``: each pour beside the committed campaign's (``low_pour.py
-   --against``). ``--frame``: another motion frame for every pour (``reach/``).
+   --against``). ``--frame``: another motion frame for every pour (``reach/``);
+   ``--weights``: another model than M0 pours (and is the base of GiP).
 
     python docs/results/lstm/bottles.py docs/results/lstm/bottles --gip 12 --workers 2
 """
@@ -46,6 +47,7 @@ def main() -> None:
         args.workers,
         args.learning_rate,
         args.calibrate,
+        args.weights,
     )
     set_beside(out / "episodes.jsonl", out / "against-campaign.json", args.against)
 

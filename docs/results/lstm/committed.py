@@ -29,20 +29,25 @@ def pour_again(
     workers: int = 1,
     learning_rate: float | None = None,
     calibrate_pours: int = 0,
+    model: Path = M0,
 ) -> None:
-    """M0 pours the campaign's contexts in ``containers`` (ledger ``out/episodes.jsonl``,
-    resumed), with the skill's ``options``. With ``gip`` practices: batch GiP per container as
+    """M0 (or ``model``, its pours named after the file: ``model-2_wine-bottle_000``) pours
+    the campaign's contexts in ``containers`` (ledger ``out/episodes.jsonl``, resumed), with
+    the skill's ``options``. With ``gip`` practices: batch GiP per container as
     the campaign's (``gip_batch``, under ``out/gip/<container>/``; ``learning_rate``: the
     fine-tuning's, default the paper's) and the fine-tuned model pours them too
     (``gip-<container>_...``); with ``calibrate_pours`` as well, that model calibrated on as
     many practice contexts after GiP's (``calibrate``) pours them (``cal-<container>_...``)."""
-    specs = pour_specs("m0", "lstm", containers, pours, SEED, str(M0), frame)
+    prefix = "m0" if model == M0 else model.stem
+    specs = pour_specs(prefix, "lstm", containers, pours, SEED, str(model), frame)
     ledger = out / "episodes.jsonl"
     run_series([replace(s, options=options) for s in specs], ledger, workers)
     rate = {} if learning_rate is None else {"learning_rate": learning_rate}
     for c in containers if gip else ():
         folder = out / "gip" / c
-        tuned = gip_batch(M0, c, gip, folder, SEED, workers, frame=frame, options=options, **rate)
+        tuned = gip_batch(
+            model, c, gip, folder, SEED, workers, frame=frame, options=options, **rate
+        )
         models = [(f"gip-{c}", tuned["model"])]
         if calibrate_pours:
             done = calibrate(
@@ -64,7 +69,8 @@ def set_beside(ledger: Path, comparison: Path, against: str) -> None:
 
 def pour_again_parser(description: str) -> argparse.ArgumentParser:
     """The arguments every ``pour_again`` script takes: OUT, ``--containers`` (the bottles by
-    default), ``--pours``, ``--gip``, ``--workers``, ``--frame`` and ``--against``."""
+    default), ``--pours``, ``--gip``, ``--workers``, ``--frame``, ``--weights`` and
+    ``--against``."""
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("out")
     parser.add_argument("--containers", default="narrow-neck-bottle,wine-bottle")
@@ -72,6 +78,9 @@ def pour_again_parser(description: str) -> argparse.ArgumentParser:
     parser.add_argument("--gip", type=int, default=0, help="practices per container for GiP")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--frame", help="the pours' motion frame (default: pour-stream.yaml)")
+    parser.add_argument(
+        "--weights", type=Path, default=M0, help="the model that pours (default: the M0)"
+    )
     parser.add_argument(
         "--against",
         default=str(HERE / "episodes.jsonl.gz"),

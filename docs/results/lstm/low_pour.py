@@ -5,7 +5,8 @@ By default (the campaign with the low pour, ``cbmc.learners.lip_height``) Table 
 are set beside ``finish/episodes.jsonl`` (the same M0 and code but for the height: the only
 difference is the low pour) and the rest beside the first campaign
 (``first-campaign/episodes.jsonl.gz``, which also ran without the finish: two
-differences). With ``--against LEDGER`` every pour is set beside that ledger's.
+differences). With ``--against LEDGER`` every pour is set beside that ledger's. Pours with
+no pour of the same name there are summed up ``alone``.
 
     python docs/results/lstm/low_pour.py docs/results/lstm/low-pour/episodes.jsonl.gz \
         docs/results/lstm/low-pour/against-height.json
@@ -52,11 +53,14 @@ def main() -> None:
     groups: dict[str, dict[str, list[tuple[dict[str, Any], dict[str, Any]]]]] = defaultdict(
         lambda: defaultdict(list)
     )
+    alone: dict[str, dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
     for name, line in new.items():
         model = name.rsplit("_", 2)[0]  # m0, a baseline, gip-<container>
         before, against = (finish, "finish") if name in finish else (rest, label)
         if name in before:
             groups[f"{model} vs {against}"][line["container"]].append((before[name], line))
+        else:
+            alone[model][line["container"]].append(line)
     report: dict[str, Any] = {
         "made_by": f"python docs/results/lstm/low_pour.py {args.ledger} {args.out}"
         + (f" --against {args.against}" if args.against else ""),
@@ -66,6 +70,10 @@ def main() -> None:
                 for c, p in sorted(per.items())
             }
             for key, per in sorted(groups.items())
+        },
+        "alone": {  # pours the other ledger has no pour of the same name for
+            model: {c: _stats(lines) for c, lines in sorted(per.items())}
+            for model, per in sorted(alone.items())
         },
     }
     Path(args.out).write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")

@@ -70,7 +70,9 @@ def main() -> None:
     outflow = {"made_by": made_by, **demo_outflow()}
     (out / "demo-outflow.json").write_text(json.dumps(outflow, indent=1) + "\n", encoding="utf-8")
     containers, frame = args.containers.split(","), str(args.frame or default_frame())
-    pour_again(out, containers, frame, GUARD, args.pours, args.gip, args.workers)
+    pour_again(
+        out, containers, frame, GUARD, args.pours, args.gip, args.workers, model=args.weights
+    )
     set_beside(out / "episodes.jsonl", out / "against-no-guard.json", args.against)
 
 
