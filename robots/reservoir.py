@@ -20,13 +20,13 @@ from weir to orifice flow). Over the weir a particle leaves its lip point outwar
 the crest; under the orifice law it leaves as a jet does, normal to the opening (along the
 axis, out of the mouth) at Torricelli's sqrt(2 g h) of its point's head h. (Before, the
 orifice's outflow left each point of the wetted arc radially: a horizontal neck under the
-liquid sprayed sideways, half of it beside the glass.) Once the liquid covers the whole
-opening, the air that replaces it has to enter through the same opening against the outflow
-(a bottle glugs), and the outflow is held to the counter-current flooding limit of Wallis
-(1969, "One-dimensional two-phase flow"): sqrt(j_G*) + sqrt(j_L*) = C with j_k* = j_k
-sqrt(rho_k / (g D (rho_L - rho_G))), C = ``FLOODING_C``, the air's flux j_G equal to the
-liquid's j_L. Through the wine bottle's 19 mm neck that is 45.7 ml/s (750 ml in 16 s); a 10
-cm cup's opening 2.9 l/s.
+liquid sprayed sideways across its opening.) Once the liquid covers the whole opening, the
+air that replaces it has to enter through the same opening against the outflow (a bottle
+glugs), and the outflow is held to the counter-current flooding limit of Wallis (1969,
+"One-dimensional two-phase flow"): sqrt(j_G*) + sqrt(j_L*) = C with j_k* = j_k sqrt(rho_k /
+(g D (rho_L - rho_G))), C = ``FLOODING_C``, the air's flux j_G equal to the liquid's j_L.
+Through the wine bottle's 19 mm neck that is 45.7 ml/s (750 ml in 16 s); a 10 cm cup's
+opening 2.9 l/s.
 A container turned over faster than it could flow out (its level below the whole lip:
 nothing of the liquid lies inside it below the lip) empties through its opening as an
 orifice, Q = C_d pi r_lip^2 sqrt(2 g d), d the depth of the liquid hanging past the lip, under

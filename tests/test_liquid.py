@@ -140,7 +140,7 @@ def _emitted(profile: RevolutionProfile, theta_deg: float, head_m: float) -> np.
 def test_an_orifice_jets_along_the_axis_and_a_weir_spills_over_its_crest():
     """Under the orifice law (the wine bottle's neck near horizontal, under 12 mm of head)
     the particles leave along the axis at Torricelli's speed, none sideways (a neck that
-    sprayed across its opening spilled half of its pour beside the glass); over a cup's weir
+    sprayed across its opening spilled beside the glass); over a cup's weir
     (paper 002's cup at 60 deg, 6 mm of head) they leave outwards in the lip's plane, from
     the wetted arc about its lowest point: down the slope."""
     neck = container("wine-bottle").profile()
