@@ -22,6 +22,7 @@ import numpy as np
 
 from cbmc.robots.arm import PinocchioArm, load_arm
 from cbmc.robots.containers import DEFAULT_CONTAINER, GLASS, WALL_BOXES, Container, container
+from cbmc.robots.errors import RobotModelError
 from cbmc.robots.ik import place_upright
 from cbmc.robots.liquid import LIQUIDS, LiquidSpec, TargetRegion
 from cbmc.robots.mujoco_arm import arm_spec
@@ -33,6 +34,17 @@ CUP_FRAME = "cup"
 CUP_IN_TOOL_ROTATION = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 # A configuration with the hand horizontal and the TCP pointing along +x (IK start guess).
 SIDE_GRASP_GUESS = np.array([1.274, -1.25, -2.26, -2.514, 2.088, 2.244, 0.109])
+GRASPS: dict[str, tuple[np.ndarray, tuple[float, float, float]]] = {
+    "behind": (SIDE_GRASP_GUESS, (1.0, 0.0, 0.0)),
+    "left": (np.array([-0.164, 0.753, -0.005, -2.002, -1.725, 1.637, 0.405]), (0.0, -1.0, 0.0)),
+}
+"""Where the hand holds the cup from, upright: an IK start guess and the tool's z (the
+approach, world axes). ``behind`` (the default): the hand behind the cup, so that tilting it
+toward +x falls on the wrist's joint 6, 75 degrees from upright to its limit, too little for
+a bottle (docs/results.md, the wine bottle). ``left``: the hand on the cup's left (+y), the
+tilt on joint 7, the flange, with every joint near mid-range (ours, beyond the papers)."""
+GRASP_TOLERANCE_DEG = 45.0
+"""The IK's posture must hold the tool's z within this of its grasp's direction."""
 
 # contact parameters (docs/plant.md): stiff contacts for 6 mm spheres; priorities decide
 # whose condim/friction a contact takes.
@@ -86,10 +98,13 @@ class SceneConfig:
     turntable_speed: float = 0.3
     liquid: LiquidSpec | None = None  # None: the scene kind's liquid
     seed: int = 0  # the noise of the sensors and of where the liquid leaves the lip
+    grasp: str = "behind"  # a name of GRASPS: where the hand holds the cup from
 
     def __post_init__(self) -> None:
         if self.kind not in SCENE_KINDS:
             raise ValueError(f"scene kind {self.kind!r}: use {' or '.join(map(repr, SCENE_KINDS))}")
+        if self.grasp not in GRASPS:
+            raise ValueError(f"grasp {self.grasp!r}: use {' or '.join(map(repr, GRASPS))}")
         if not 0.0 <= self.fill <= 1.0:
             raise ValueError(f"fill {self.fill} must be in [0, 1] (liquid volume / capacity)")
         if self.liquid is None:
@@ -230,10 +245,17 @@ def build_scene(config: SceneConfig, arm: PinocchioArm | None = None) -> BuiltSc
     cup, liquid = config.cup, config.liquid_spec
     arm = arm or attach_cup(load_arm("panda"), cup)
     start = np.array([*config.cup_xy, TABLE_TOP_M + 0.001])
-    q0 = place_upright(arm, CUP_FRAME, start, SIDE_GRASP_GUESS)
+    guess, approach = GRASPS[config.grasp]
+    q0 = place_upright(arm, CUP_FRAME, start, guess)
     arm.update(q0)
     cup_rotation, cup_origin = arm.frame_pose(CUP_FRAME)
     tool_rotation, tool_origin = arm.frame_pose("tool")
+    if float(tool_rotation[:, 2] @ approach) < math.cos(math.radians(GRASP_TOLERANCE_DEG)):
+        raise RobotModelError(
+            f"the arm holds the cup at {np.round(config.cup_xy, 3).tolist()} m from another side "
+            f"than its grasp {config.grasp!r} (tool z {np.round(tool_rotation[:, 2], 2).tolist()})"
+            "; choose another start position"
+        )
     if not np.allclose(tool_rotation.T @ (cup_origin - tool_origin), cup_in_tool(cup), atol=1e-9):
         raise ValueError(
             f"the arm's {CUP_FRAME!r} frame is not where the scene holds {cup.name!r}: "

@@ -43,7 +43,8 @@ def default_frame() -> Path:
 @dataclass(frozen=True)
 class PourContext:
     """One pour's situation: container, fill (fraction), goal [ml], cup start [m], seed,
-    and the liquid (a name of ``cbmc.robots.liquid.LIQUIDS``; None: the glass scene's water)."""
+    the liquid (a name of ``cbmc.robots.liquid.LIQUIDS``; None: the glass scene's water) and
+    the grasp."""
 
     container: str
     fill: float
@@ -51,6 +52,7 @@ class PourContext:
     cup_xy: tuple[float, float]
     scene_seed: int
     liquid: str | None = None
+    grasp: str = "behind"  # where the hand holds the cup from (cbmc.robots.scene.GRASPS)
 
     def config(self) -> SceneConfig:
         from cbmc.robots.liquid import LIQUIDS
@@ -62,6 +64,7 @@ class PourContext:
             cup_xy=self.cup_xy,
             seed=self.scene_seed,
             liquid=None if self.liquid is None else LIQUIDS[self.liquid],
+            grasp=self.grasp,
         )
 
 

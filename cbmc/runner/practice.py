@@ -121,6 +121,8 @@ def run_pour_spec(spec: PourSpec) -> dict[str, Any]:
         }
         if spec.options:
             line["options"] = dict(spec.options)
+        if spec.context.grasp != "behind":
+            line["grasp"] = spec.context.grasp
         guard = getattr(skill, "guard", None)
         if guard is not None:  # the surge guard's firings (cbmc.learners.surge_guard)
             line["surges"] = guard.surges

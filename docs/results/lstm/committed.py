@@ -11,6 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from cbmc.robots.scene import GRASPS
 from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.practice import calibrate, gip_batch, run_series
 
@@ -30,6 +31,7 @@ def pour_again(
     learning_rate: float | None = None,
     calibrate_pours: int = 0,
     model: Path = M0,
+    grasp: str = "behind",
 ) -> None:
     """M0 (or ``model``, its pours named after the file: ``model-2_wine-bottle_000``) pours
     the campaign's contexts in ``containers`` (ledger ``out/episodes.jsonl``, resumed), with
@@ -37,11 +39,14 @@ def pour_again(
     the campaign's (``gip_batch``, under ``out/gip/<container>/``; ``learning_rate``: the
     fine-tuning's, default the paper's) and the fine-tuned model pours them too
     (``gip-<container>_...``); with ``calibrate_pours`` as well, that model calibrated on as
-    many practice contexts after GiP's (``calibrate``) pours them (``cal-<container>_...``)."""
+    many practice contexts after GiP's (``calibrate``) pours them (``cal-<container>_...``).
+    ``grasp``: where the hand holds the container from in those first pours
+    (``cbmc.robots.scene.GRASPS``; GiP's practices keep the campaign's)."""
     prefix = "m0" if model == M0 else model.stem
     specs = pour_specs(prefix, "lstm", containers, pours, SEED, str(model), frame)
+    specs = [replace(s, context=replace(s.context, grasp=grasp), options=options) for s in specs]
     ledger = out / "episodes.jsonl"
-    run_series([replace(s, options=options) for s in specs], ledger, workers)
+    run_series(specs, ledger, workers)
     rate = {} if learning_rate is None else {"learning_rate": learning_rate}
     for c in containers if gip else ():
         folder = out / "gip" / c
@@ -69,8 +74,8 @@ def set_beside(ledger: Path, comparison: Path, against: str) -> None:
 
 def pour_again_parser(description: str) -> argparse.ArgumentParser:
     """The arguments every ``pour_again`` script takes: OUT, ``--containers`` (the bottles by
-    default), ``--pours``, ``--gip``, ``--workers``, ``--frame``, ``--weights`` and
-    ``--against``."""
+    default), ``--pours``, ``--gip``, ``--workers``, ``--frame``, ``--weights``,
+    ``--grasp`` and ``--against``."""
     parser = argparse.ArgumentParser(description=description)
     parser.add_argument("out")
     parser.add_argument("--containers", default="narrow-neck-bottle,wine-bottle")
@@ -80,6 +85,9 @@ def pour_again_parser(description: str) -> argparse.ArgumentParser:
     parser.add_argument("--frame", help="the pours' motion frame (default: pour-stream.yaml)")
     parser.add_argument(
         "--weights", type=Path, default=M0, help="the model that pours (default: the M0)"
+    )
+    parser.add_argument(
+        "--grasp", choices=sorted(GRASPS), default="behind", help="where the hand holds it from"
     )
     parser.add_argument(
         "--against",
