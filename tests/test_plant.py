@@ -45,6 +45,30 @@ def test_mujoco_and_pinocchio_agree_on_frame_poses():
             np.testing.assert_allclose(d.body(body).xmat.reshape(3, 3), rotation, atol=1e-9)
 
 
+def test_held_from_its_left_the_flange_alone_tilts_a_bottle_past_horizontal():
+    """The grasp ``left`` holds the wine bottle upright with the tool's z along -y, so that
+    joint 7 alone turns its axis in the x-z plane, 110 degrees toward +x within its limits;
+    held from ``behind`` (the default) that tilt falls on joint 6, which has under 90 degrees
+    of room from upright."""
+    tilt = math.radians(110.0)
+    for grasp, approach in (("left", (0.0, -1.0, 0.0)), ("behind", (1.0, 0.0, 0.0))):
+        config = SceneConfig(kind="glass", container="wine-bottle", fill=0.0, grasp=grasp)
+        q0, arm = build_scene(config).q0, attach_cup(load_arm("panda"), config.cup)
+        lo, hi = arm.position_limits
+        arm.update(q0)
+        np.testing.assert_allclose(arm.frame_pose("tool")[0][:, 2], approach, atol=0.02)
+        if grasp == "left":
+            q = q0 - np.eye(7)[6] * tilt
+            assert lo[6] < q[6]
+            arm.update(q)
+            axis = arm.frame_pose("cup")[0][:, 2]
+            np.testing.assert_allclose(axis, [math.sin(tilt), 0.0, math.cos(tilt)], atol=0.02)
+        else:
+            assert hi[5] - q0[5] < math.radians(90.0)
+    with pytest.raises(ValueError, match="grasp 'above': use 'behind' or 'left'"):
+        SceneConfig(grasp="above")
+
+
 def test_a_fill_is_the_liquid_really_in_the_cup_and_a_particle_its_own_volume():
     cup = SceneConfig().cup
     assert cup.capacity_m3 * 1e6 == pytest.approx(816.81, abs=0.01)  # pi 5^2 (10.8 - 0.4) ml
