@@ -69,6 +69,32 @@ def test_held_from_its_left_the_flange_alone_tilts_a_bottle_past_horizontal():
         SceneConfig(grasp="above")
 
 
+def test_practice_pours_and_their_models_carry_the_grasp(tmp_path, monkeypatch):
+    """GiP held from the left practises held from the left (its pours' contexts build that
+    scene) and its fine-tuned model says so; the default grasp adds nothing."""
+    from cbmc.runner import practice
+
+    seen, provenances = [], []
+
+    def fake_series(specs, ledger, *args):
+        seen.extend(specs)
+        return [{"scale_ml": 30.0, "v_desired_ml": 10.0, "record": s.name} for s in specs]
+
+    def fake_fine_tune(base, pours, out, provenance, **kw):
+        provenances.append(provenance)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(str(base))
+        return out
+
+    monkeypatch.setattr(practice, "run_series", fake_series)
+    monkeypatch.setattr(practice, "recordings", lambda lines: [x["record"] for x in lines])
+    monkeypatch.setattr(practice, "fine_tune", fake_fine_tune)
+    practice.gip_batch("m0.npz", "wine-bottle", 2, tmp_path / "left", grasp="left")
+    practice.gip_batch("m0.npz", "wine-bottle", 2, tmp_path / "behind")
+    assert [s.context.config().grasp for s in seen] == ["left", "left", "behind", "behind"]
+    assert provenances[0]["grasp"] == "left" and "grasp" not in provenances[1]
+
+
 def test_a_fill_is_the_liquid_really_in_the_cup_and_a_particle_its_own_volume():
     cup = SceneConfig().cup
     assert cup.capacity_m3 * 1e6 == pytest.approx(816.81, abs=0.01)  # pi 5^2 (10.8 - 0.4) ml

@@ -158,13 +158,16 @@ def practice_specs(
     first: int = 0,
     frame: str | None = None,
     options: tuple[tuple[str, Any], ...] = (),
+    grasp: str = "behind",
 ) -> list[PourSpec]:
     """Practice pours ``first`` .. ``first + pours - 1`` in ``container`` with the model
     ``weights`` (the skill built with ``options``: ``PourSpec``), each recorded under
-    ``out/recordings/``."""
+    ``out/recordings/``; the hand holds the container from ``grasp``
+    (``cbmc.robots.scene.GRASPS``)."""
     specs = []
     for index in range(first, first + pours):
         context = draw_pour_context(container, seed, index, PRACTICE_STREAM)
+        context = replace(context, grasp=grasp)
         name = f"practice_{container}_{index:04d}"
         specs.append(
             PourSpec(
@@ -275,16 +278,18 @@ def calibrate(
     frame: str | None = None,
     executor: str = "process",
     options: tuple[tuple[str, Any], ...] = (),
+    grasp: str = "behind",
 ) -> dict[str, Any]:
     """Ours, beyond paper 000: ``model`` practises practice contexts ``first`` .. ``first +
-    pours - 1`` (not recorded; ledger ``out/calibration.jsonl``), and ``out/model-calibrated.npz``
-    is the same network with the robot's measure of its over-pour, ``goal_offset_ml``, in its
-    provenance (``calibration``, with the skill's ``options`` it was weighed with), which
-    ``PouringLSTM.from_weights`` asks each goal less by."""
+    pours - 1`` (not recorded; ledger ``out/calibration.jsonl``; held from ``grasp``), and
+    ``out/model-calibrated.npz`` is the same network with the robot's measure of its
+    over-pour, ``goal_offset_ml``, in its provenance (``calibration``, with the skill's
+    ``options`` it was weighed with), which ``PouringLSTM.from_weights`` asks each goal less
+    by."""
     from cbmc.learners.lstm import load_weights, save_weights
 
     out = Path(out)
-    specs = practice_specs(container, pours, str(model), out, seed, first, frame, options)
+    specs = practice_specs(container, pours, str(model), out, seed, first, frame, options, grasp)
     specs = [replace(s, record=None) for s in specs]
     lines = run_series(specs, out / "calibration.jsonl", workers, progress, executor)
     if not lines:
@@ -297,7 +302,7 @@ def calibrate(
         "model_sha256": sha256(model),
         "practice_pours": [line["name"] for line in lines],
         "scale_error_ml": series_error_ml(lines),
-        **_options_provenance(options),  # weighed with these: pour it with them
+        **_options_provenance(options, grasp),  # weighed with these: pour it with them
     }
     calibrated = out / "model-calibrated.npz"
     out.mkdir(parents=True, exist_ok=True)
@@ -313,9 +318,15 @@ def calibrate(
     }
 
 
-def _options_provenance(options: tuple[tuple[str, Any], ...]) -> dict[str, Any]:
-    """The skill's options for a provenance (none: nothing)."""
-    return {"skill_options": dict(options)} if options else {}
+def _options_provenance(
+    options: tuple[tuple[str, Any], ...], grasp: str = "behind"
+) -> dict[str, Any]:
+    """The skill's options and a grasp other than the default, for a provenance (none:
+    nothing)."""
+    return {
+        **({"skill_options": dict(options)} if options else {}),
+        **({"grasp": grasp} if grasp != "behind" else {}),
+    }
 
 
 def gip_batch(
@@ -331,12 +342,16 @@ def gip_batch(
     executor: str = "process",
     options: tuple[tuple[str, Any], ...] = (),
     learning_rate: float = FINE_TUNE_LEARNING_RATE,
+    grasp: str = "behind",
 ) -> dict[str, Any]:
     """Batch GiP: ``pours`` practices with ``base``, one fine-tuning on all of them at
     ``learning_rate`` (``frame``: the pour's motion frame, default ``pour-stream.yaml``;
-    ``options``: the skill's, ``PourSpec``)."""
+    ``options``: the skill's, ``PourSpec``; ``grasp``: where the hand holds the container
+    from, ``cbmc.robots.scene.GRASPS``)."""
     out = Path(out)
-    specs = practice_specs(container, pours, str(base), out, seed, frame=frame, options=options)
+    specs = practice_specs(
+        container, pours, str(base), out, seed, frame=frame, options=options, grasp=grasp
+    )
     lines = run_series(specs, out / "practice.jsonl", workers, progress, executor)
     model = out / "model.npz"
     if needs_tuning(model, learning_rate):
@@ -344,7 +359,12 @@ def gip_batch(
             base,
             recordings(lines),
             model,
-            {"gip": "batch", "container": container, "seed": seed, **_options_provenance(options)},
+            {
+                "gip": "batch",
+                "container": container,
+                "seed": seed,
+                **_options_provenance(options, grasp),
+            },
             learning_rate=learning_rate,
             epochs=epochs,
             seed=seed,

@@ -13,7 +13,8 @@ degrees dump its body of liquid through the neck at up to litres a second.
 3. ``against-campaign.json``: each pour beside the committed campaign's (``low_pour.py
    --against``). ``--frame``: another motion frame for every pour (``reach/``);
    ``--weights``: another model than M0 pours (and is the base of GiP); ``--grasp left``:
-   the hand holds the container from its left in those pours (``cbmc.robots.scene.GRASPS``).
+   the hand holds the container from its left in every pour and practice
+   (``cbmc.robots.scene.GRASPS``).
 
     python docs/results/lstm/bottles.py docs/results/lstm/bottles --gip 12 --workers 2
 """
@@ -35,8 +36,6 @@ def main() -> None:
     parser.add_argument("--calibrate", type=int, default=0, help="calibration practices")
     parser.add_argument("--finish-share", type=arguments.share, default=None)
     args = parser.parse_args()
-    if args.grasp != "behind" and args.gip:
-        parser.error("--grasp applies to the first model's pours only: run it without --gip")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     options = skill_options(False, args.finish_share)

@@ -40,29 +40,29 @@ def pour_again(
     fine-tuning's, default the paper's) and the fine-tuned model pours them too
     (``gip-<container>_...``); with ``calibrate_pours`` as well, that model calibrated on as
     many practice contexts after GiP's (``calibrate``) pours them (``cal-<container>_...``).
-    ``grasp``: where the hand holds the container from in those first pours
-    (``cbmc.robots.scene.GRASPS``; GiP's practices keep the campaign's)."""
-    prefix = "m0" if model == M0 else model.stem
-    specs = pour_specs(prefix, "lstm", containers, pours, SEED, str(model), frame)
-    specs = [replace(s, context=replace(s.context, grasp=grasp), options=options) for s in specs]
+    ``grasp``: where the hand holds the container from in every pour and practice
+    (``cbmc.robots.scene.GRASPS``)."""
     ledger = out / "episodes.jsonl"
-    run_series(specs, ledger, workers)
+
+    def pour(prefix: str, weights: str | Path, chosen: list[str]) -> None:
+        specs = pour_specs(prefix, "lstm", chosen, pours, SEED, str(weights), frame)
+        held = [replace(s, context=replace(s.context, grasp=grasp), options=options) for s in specs]
+        run_series(held, ledger, workers)
+
+    pour("m0" if model == M0 else model.stem, model, containers)
     rate = {} if learning_rate is None else {"learning_rate": learning_rate}
     for c in containers if gip else ():
         folder = out / "gip" / c
         tuned = gip_batch(
-            model, c, gip, folder, SEED, workers, frame=frame, options=options, **rate
+            model, c, gip, folder, SEED, workers, frame=frame, options=options, grasp=grasp, **rate
         )
-        models = [(f"gip-{c}", tuned["model"])]
+        pour(f"gip-{c}", tuned["model"], [c])
         if calibrate_pours:
             done = calibrate(
                 tuned["model"], c, gip, calibrate_pours, folder, SEED, workers, frame=frame,
-                options=options,
+                options=options, grasp=grasp,
             )  # fmt: skip
-            models.append((f"cal-{c}", done["model"]))
-        for name, model in models:
-            again = pour_specs(name, "lstm", (c,), pours, SEED, str(model), frame)
-            run_series([replace(s, options=options) for s in again], ledger, workers)
+            pour(f"cal-{c}", done["model"], [c])
 
 
 def set_beside(ledger: Path, comparison: Path, against: str) -> None:
