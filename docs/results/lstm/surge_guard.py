@@ -71,8 +71,9 @@ def main() -> None:
     (out / "demo-outflow.json").write_text(json.dumps(outflow, indent=1) + "\n", encoding="utf-8")
     containers, frame = args.containers.split(","), str(args.frame or default_frame())
     pour_again(
-        out, containers, frame, GUARD, args.pours, args.gip, args.workers, model=args.weights
-    )
+        out, containers, frame, GUARD, args.pours, args.gip, args.workers,
+        model=args.weights, grasp=args.grasp,
+    )  # fmt: skip
     set_beside(out / "episodes.jsonl", out / "against-no-guard.json", args.against)
 
 
