@@ -29,6 +29,33 @@ def ur5():
 
 
 @pytest.fixture()
+def gip_without_pours(monkeypatch):
+    """GiP's bookkeeping without its pours or its training (a test double of the practice
+    loop, never shipped): ``cbmc.runner.practice``'s series returns each spec as a pour that
+    weighed 30 ml for a 10 ml goal, and its fine-tuning writes a stub model. Returns the
+    specs run and the provenances the models were given, in order."""
+    from cbmc.runner import practice
+
+    seen: list = []
+    provenances: list = []
+
+    def series(specs, ledger, *args):
+        seen.extend(specs)
+        return [{"scale_ml": 30.0, "v_desired_ml": 10.0, "record": s.name} for s in specs]
+
+    def fine_tune(base, pours, out, provenance, **kw):
+        provenances.append(provenance)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(str(base))
+        return out
+
+    monkeypatch.setattr(practice, "run_series", series)
+    monkeypatch.setattr(practice, "recordings", lambda lines: [x["record"] for x in lines])
+    monkeypatch.setattr(practice, "fine_tune", fine_tune)
+    return seen, provenances
+
+
+@pytest.fixture()
 def cup():
     """A floating cup whose origin is the bottom centre, with a handle frame off-axis."""
     return FloatingObject({"cup": (0.0, 0.0, 0.0), "handle": (0.06, 0.01, 0.05)})

@@ -69,26 +69,12 @@ def test_held_from_its_left_the_flange_alone_tilts_a_bottle_past_horizontal():
         SceneConfig(grasp="above")
 
 
-def test_practice_pours_and_their_models_carry_the_grasp(tmp_path, monkeypatch):
+def test_practice_pours_and_their_models_carry_the_grasp(tmp_path, gip_without_pours):
     """GiP held from the left practises held from the left (its pours' contexts build that
     scene) and its fine-tuned model says so; the default grasp adds nothing."""
     from cbmc.runner import practice
 
-    seen, provenances = [], []
-
-    def fake_series(specs, ledger, *args):
-        seen.extend(specs)
-        return [{"scale_ml": 30.0, "v_desired_ml": 10.0, "record": s.name} for s in specs]
-
-    def fake_fine_tune(base, pours, out, provenance, **kw):
-        provenances.append(provenance)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(str(base))
-        return out
-
-    monkeypatch.setattr(practice, "run_series", fake_series)
-    monkeypatch.setattr(practice, "recordings", lambda lines: [x["record"] for x in lines])
-    monkeypatch.setattr(practice, "fine_tune", fake_fine_tune)
+    seen, provenances = gip_without_pours
     practice.gip_batch("m0.npz", "wine-bottle", 2, tmp_path / "left", grasp="left")
     practice.gip_batch("m0.npz", "wine-bottle", 2, tmp_path / "behind")
     assert [s.context.config().grasp for s in seen] == ["left", "left", "behind", "behind"]

@@ -160,24 +160,12 @@ def test_a_series_builds_its_skill_with_the_options_its_specs_carry(tmp_path):
     assert make_skill("lstm", str(weights)).guard is None  # cached apart, by the options
 
 
-def test_gip_practises_with_the_skill_s_options_and_its_models_record_them(tmp_path, monkeypatch):
+def test_gip_practises_with_the_skill_s_options_and_its_models_record_them(
+    tmp_path, gip_without_pours
+):
     from cbmc.runner import practice
 
-    seen, provenances = [], []
-
-    def fake_series(specs, ledger, *args):
-        seen.extend(specs)
-        return [{"scale_ml": 30.0, "v_desired_ml": 10.0, "record": s.name} for s in specs]
-
-    def fake_fine_tune(base, pours, out, provenance, **kw):
-        provenances.append(provenance)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(str(base))
-        return out
-
-    monkeypatch.setattr(practice, "run_series", fake_series)
-    monkeypatch.setattr(practice, "recordings", lambda lines: [x["record"] for x in lines])
-    monkeypatch.setattr(practice, "fine_tune", fake_fine_tune)
+    seen, provenances = gip_without_pours
     guard = (("surge_guard", True),)
     practice.gip_batch("m0.npz", "narrow-neck-bottle", 2, tmp_path / "b", options=guard)
     practice.gip_gradual("m0.npz", "narrow-neck-bottle", 2, tmp_path / "g", rounds=1, options=guard)
