@@ -34,6 +34,8 @@ CUP_FRAME = "cup"
 CUP_IN_TOOL_ROTATION = np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
 # A configuration with the hand horizontal and the TCP pointing along +x (IK start guess).
 SIDE_GRASP_GUESS = np.array([1.274, -1.25, -2.26, -2.514, 2.088, 2.244, 0.109])
+DEFAULT_GRASP = "behind"
+"""The grasp every scene has unless told (``GRASPS``): every result unless said otherwise."""
 GRASPS: dict[str, tuple[np.ndarray, tuple[float, float, float]]] = {
     "behind": (SIDE_GRASP_GUESS, (1.0, 0.0, 0.0)),
     "left": (np.array([-0.164, 0.753, -0.005, -2.002, -1.725, 1.637, 0.405]), (0.0, -1.0, 0.0)),
@@ -98,7 +100,7 @@ class SceneConfig:
     turntable_speed: float = 0.3
     liquid: LiquidSpec | None = None  # None: the scene kind's liquid
     seed: int = 0  # the noise of the sensors and of where the liquid leaves the lip
-    grasp: str = "behind"  # a name of GRASPS: where the hand holds the cup from
+    grasp: str = DEFAULT_GRASP  # a name of GRASPS: where the hand holds the cup from
 
     def __post_init__(self) -> None:
         if self.kind not in SCENE_KINDS:

@@ -24,7 +24,7 @@ import numpy as np
 from cbmc.learners.sequence_set import CHANNELS, TRUTH_CHANNELS, Pour
 from cbmc.learners.sequences import tilt_rate
 from cbmc.motion_frame import PhaseBounds
-from cbmc.robots.scene import SceneConfig
+from cbmc.robots.scene import DEFAULT_GRASP, SceneConfig
 from cbmc.runner.drinks import DrinksResult, learner_context, run_drinks
 from cbmc.runner.sequence_export import SETTLE_S
 
@@ -52,7 +52,7 @@ class PourContext:
     cup_xy: tuple[float, float]
     scene_seed: int
     liquid: str | None = None
-    grasp: str = "behind"  # where the hand holds the cup from (cbmc.robots.scene.GRASPS)
+    grasp: str = DEFAULT_GRASP  # where the hand holds the cup from (cbmc.robots.scene.GRASPS)
 
     def config(self) -> SceneConfig:
         from cbmc.robots.liquid import LIQUIDS

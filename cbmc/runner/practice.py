@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from cbmc.errors import CbmcError
+from cbmc.robots.scene import DEFAULT_GRASP
 from cbmc.runner.evaluation.campaign import run_resumable
 from cbmc.runner.pour_trial import PourContext, default_frame, draw_pour_context, run_pour
 
@@ -121,7 +122,7 @@ def run_pour_spec(spec: PourSpec) -> dict[str, Any]:
         }
         if spec.options:
             line["options"] = dict(spec.options)
-        if spec.context.grasp != "behind":
+        if spec.context.grasp != DEFAULT_GRASP:
             line["grasp"] = spec.context.grasp
         guard = getattr(skill, "guard", None)
         if guard is not None:  # the surge guard's firings (cbmc.learners.surge_guard)
@@ -158,7 +159,7 @@ def practice_specs(
     first: int = 0,
     frame: str | None = None,
     options: tuple[tuple[str, Any], ...] = (),
-    grasp: str = "behind",
+    grasp: str = DEFAULT_GRASP,
 ) -> list[PourSpec]:
     """Practice pours ``first`` .. ``first + pours - 1`` in ``container`` with the model
     ``weights`` (the skill built with ``options``: ``PourSpec``), each recorded under
@@ -278,7 +279,7 @@ def calibrate(
     frame: str | None = None,
     executor: str = "process",
     options: tuple[tuple[str, Any], ...] = (),
-    grasp: str = "behind",
+    grasp: str = DEFAULT_GRASP,
 ) -> dict[str, Any]:
     """Ours, beyond paper 000: ``model`` practises practice contexts ``first`` .. ``first +
     pours - 1`` (not recorded; ledger ``out/calibration.jsonl``; held from ``grasp``), and
@@ -319,13 +320,13 @@ def calibrate(
 
 
 def _options_provenance(
-    options: tuple[tuple[str, Any], ...], grasp: str = "behind"
+    options: tuple[tuple[str, Any], ...], grasp: str = DEFAULT_GRASP
 ) -> dict[str, Any]:
     """The skill's options and a grasp other than the default, for a provenance (none:
     nothing)."""
     return {
         **({"skill_options": dict(options)} if options else {}),
-        **({"grasp": grasp} if grasp != "behind" else {}),
+        **({"grasp": grasp} if grasp != DEFAULT_GRASP else {}),
     }
 
 
@@ -342,7 +343,7 @@ def gip_batch(
     executor: str = "process",
     options: tuple[tuple[str, Any], ...] = (),
     learning_rate: float = FINE_TUNE_LEARNING_RATE,
-    grasp: str = "behind",
+    grasp: str = DEFAULT_GRASP,
 ) -> dict[str, Any]:
     """Batch GiP: ``pours`` practices with ``base``, one fine-tuning on all of them at
     ``learning_rate`` (``frame``: the pour's motion frame, default ``pour-stream.yaml``;

@@ -11,7 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from cbmc.robots.scene import GRASPS
+from cbmc.robots.scene import DEFAULT_GRASP, GRASPS
 from cbmc.runner.evaluation.pours import pour_specs
 from cbmc.runner.practice import calibrate, gip_batch, run_series
 
@@ -31,7 +31,7 @@ def pour_again(
     learning_rate: float | None = None,
     calibrate_pours: int = 0,
     model: Path = M0,
-    grasp: str = "behind",
+    grasp: str = DEFAULT_GRASP,
 ) -> None:
     """M0 (or ``model``, its pours named after the file: ``model-2_wine-bottle_000``) pours
     the campaign's contexts in ``containers`` (ledger ``out/episodes.jsonl``, resumed), with
@@ -87,7 +87,10 @@ def pour_again_parser(description: str) -> argparse.ArgumentParser:
         "--weights", type=Path, default=M0, help="the model that pours (default: the M0)"
     )
     parser.add_argument(
-        "--grasp", choices=sorted(GRASPS), default="behind", help="where the hand holds it from"
+        "--grasp",
+        choices=sorted(GRASPS),
+        default=DEFAULT_GRASP,
+        help="where the hand holds it from",
     )
     parser.add_argument(
         "--against",
