@@ -41,7 +41,10 @@ def gip_without_pours(monkeypatch):
 
     def series(specs, ledger, *args):
         seen.extend(specs)
-        return [{"scale_ml": 30.0, "v_desired_ml": 10.0, "record": s.name} for s in specs]
+        return [
+            {"scale_ml": 30.0, "v_desired_ml": 10.0, "ended_by": "converged", "record": s.name}
+            for s in specs
+        ]
 
     def fine_tune(base, pours, out, provenance, **kw):
         provenances.append(provenance)

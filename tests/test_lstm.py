@@ -444,6 +444,7 @@ def test_gradual_gip_fine_tunes_on_all_practice_so_far_until_satisfactory(tmp_pa
             {
                 "scale_ml": s.context.v_desired_ml + e,
                 "v_desired_ml": s.context.v_desired_ml,
+                "ended_by": "converged",
                 "record": s.name,
             }
             for s in specs
@@ -586,7 +587,10 @@ def test_gip_fine_tunes_at_the_rate_it_is_told_and_a_resume_keeps_to_it(tmp_path
     rates = []
 
     def fake_series(specs, ledger, *args):
-        return [{"scale_ml": 30.0, "v_desired_ml": 10.0, "record": s.name} for s in specs]
+        return [
+            {"scale_ml": 30.0, "v_desired_ml": 10.0, "ended_by": "converged", "record": s.name}
+            for s in specs
+        ]
 
     def fake_fine_tune(base, pours, out, provenance, learning_rate, epochs, seed):
         rates.append(learning_rate)
@@ -686,11 +690,17 @@ def test_a_goal_offset_asks_the_network_for_that_much_less_and_is_what_the_scale
     assert commands(PouringLSTM(goal_offset_ml=80.0), 50.0) == commands(PouringLSTM(), 0.0)
     with pytest.raises(ValueError, match="goal_offset_ml must be finite"):
         PouringLSTM(goal_offset_ml=math.nan)
-    lines = [{"scale_ml": 108.0, "v_desired_ml": 100.0}, {"scale_ml": 196.0, "v_desired_ml": 200.0}]
-    assert goal_offset_ml(lines) == pytest.approx(2.0)
+    lines = [
+        {"scale_ml": 108.0, "v_desired_ml": 100.0, "ended_by": "converged"},
+        {"scale_ml": 196.0, "v_desired_ml": 200.0, "ended_by": "converged"},
+        {"scale_ml": 0.0, "v_desired_ml": 250.0, "ended_by": "timeout"},  # it could not pour
+    ]
+    assert goal_offset_ml(lines) == pytest.approx(2.0)  # the timed-out pour is not weighed
     from cbmc.errors import CbmcError
 
-    with pytest.raises(CbmcError, match="at least one practice pour"):
+    with pytest.raises(CbmcError, match="that the skill ended: none of 1 did"):
+        goal_offset_ml(lines[2:])
+    with pytest.raises(CbmcError, match="none of 0 did"):
         goal_offset_ml([])
 
 
@@ -708,25 +718,29 @@ def test_calibration_weighs_new_practices_and_the_calibrated_file_pours_asking_l
 
     def fake_series(specs, ledger, *args):
         ran.extend(specs)
-        over = iter([6.0, 10.0, 8.0])
+        over = iter([6.0, 10.0, 8.0, -200.0])  # the last timed out, pouring little
         return [
             {
                 "name": s.name,
                 "scale_ml": s.context.v_desired_ml + next(over),
                 "v_desired_ml": s.context.v_desired_ml,
+                "ended_by": "timeout" if s.name.endswith("0039") else "converged",
             }
             for s in specs
         ]
 
     monkeypatch.setattr(practice, "run_series", fake_series)
     told = (("finish_share", 0.9),)
-    result = practice.calibrate(base, "measuring-cup", 36, 3, tmp_path / "gip", options=told)
-    assert [s.name[-4:] for s in ran] == ["0036", "0037", "0038"]
+    result = practice.calibrate(base, "measuring-cup", 36, 4, tmp_path / "gip", options=told)
+    assert [s.name[-4:] for s in ran] == ["0036", "0037", "0038", "0039"]
     assert all(s.record is None and s.weights == str(base) and s.options == told for s in ran)
-    assert result["goal_offset_ml"] == 8.0 and result["pours"] == 3
+    assert result["goal_offset_ml"] == 8.0 and result["pours"] == 4  # 0039 is not weighed
+    assert result["offset_pours"] == 3
     calibrated = load_weights(result["model"])
     assert calibrated.provenance["gip"] == "batch"  # the base's provenance, and the calibration
     assert calibrated.provenance["calibration"]["goal_offset_ml"] == 8.0
+    assert len(calibrated.provenance["calibration"]["practice_pours"]) == 4
+    assert calibrated.provenance["calibration"]["offset_pours"][-1].endswith("0038")
     assert calibrated.provenance["calibration"]["model_sha256"] == practice.sha256(base)
     assert calibrated.provenance["calibration"]["skill_options"] == {"finish_share": 0.9}
     np.testing.assert_array_equal(calibrated.w, load_weights(base).w)

@@ -259,12 +259,28 @@ def series_error_ml(lines: Sequence[dict[str, Any]]) -> float:
 
 def goal_offset_ml(lines: Sequence[dict[str, Any]]) -> float:
     """How much a model pours over its goals, as the robot weighs it: mean (scale reading -
-    goal) [ml] of its practice pours (``PouringLSTM``'s ``goal_offset_ml``; ours, beyond
-    paper 000). The scale also weighs what lands on the glass's rim, so the glass comes out
-    about that much short of a goal asked for this way."""
-    if not lines:
-        raise CbmcError("a goal offset needs at least one practice pour")
-    return float(np.mean([line["scale_ml"] - line["v_desired_ml"] for line in lines]))
+    goal) [ml] of its practice pours that the skill ended (``ended_by == "converged"``;
+    ``PouringLSTM``'s ``goal_offset_ml``; ours, beyond paper 000). A pour its phase's time
+    limit stopped says nothing of where the skill stops, only that it could not pour: counted,
+    two such pours of the wine bottle pulled an over-pouring model's offset to -25 ml. The
+    scale also weighs what lands on the glass's rim, so the glass comes out about that much
+    short of a goal asked for this way."""
+    ended = offset_pours(lines)
+    if not ended:
+        raise CbmcError(
+            f"a goal offset needs a practice pour that the skill ended: none of {len(lines)} did"
+        )
+    return float(np.mean([line["scale_ml"] - line["v_desired_ml"] for line in ended]))
+
+
+def offset_pours(lines: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The practice pours ``goal_offset_ml`` weighs: those the skill ended."""
+    return [line for line in lines if line["ended_by"] == "converged"]
+
+
+def reported_offset_ml(lines: Sequence[dict[str, Any]]) -> float | None:
+    """``goal_offset_ml`` rounded for a report, or None where no practice pour ended."""
+    return round(goal_offset_ml(lines), 2) if offset_pours(lines) else None
 
 
 def calibrate(
@@ -302,6 +318,7 @@ def calibrate(
         "model": str(model),
         "model_sha256": sha256(model),
         "practice_pours": [line["name"] for line in lines],
+        "offset_pours": [line["name"] for line in offset_pours(lines)],
         "scale_error_ml": series_error_ml(lines),
         **_options_provenance(options, grasp),  # weighed with these: pour it with them
     }
@@ -314,6 +331,7 @@ def calibrate(
         "model": str(calibrated),
         "goal_offset_ml": round(offset, 2),
         "pours": len(lines),
+        "offset_pours": len(offset_pours(lines)),
         "failed": len(specs) - len(lines),
         "scale_error_ml": round(series_error_ml(lines), 2),
     }
@@ -377,7 +395,7 @@ def gip_batch(
         "practice_pours": len(lines),
         "practice_failed": len(specs) - len(lines),
         "practice_scale_error_ml": round(series_error_ml(lines), 2) if lines else None,
-        "practice_goal_offset_ml": round(goal_offset_ml(lines), 2) if lines else None,
+        "practice_goal_offset_ml": reported_offset_ml(lines),
     }
 
 
@@ -412,7 +430,7 @@ def gip_gradual(
                 "model": model,
                 "practice_pours": len(lines),
                 "scale_error_ml": round(error, 2),
-                "goal_offset_ml": round(goal_offset_ml(lines), 2) if lines else None,
+                "goal_offset_ml": reported_offset_ml(lines),
             }
         )
         if error < satisfactory_ml or k == rounds:
