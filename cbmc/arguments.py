@@ -156,3 +156,14 @@ def cup_position(text: str) -> tuple[float, float]:
             f"y in [{y0:g}, {y1:g}] m"
         )
     return x, y
+
+
+def grasp(text: str) -> str:
+    """A grasp of ``cbmc.robots.scene.GRASPS``: where the hand holds the container from."""
+    from cbmc.robots.scene import GRASPS
+
+    if text not in GRASPS:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a grasp (choose from {', '.join(sorted(GRASPS))})"
+        )
+    return text

@@ -346,6 +346,7 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
         finish_share=args.finish_share,
         **({} if args.gip_learning_rate is None else {"gip_learning_rate": args.gip_learning_rate}),
         calibrate_pours=args.calibrate or 0,
+        grasp=args.grasp or DEFAULT_GRASP_NAME,
     )
     failed = summary["pours_failed_to_run"]
     return _campaign_report(args, "tables.md", failed, "pours", summary["headline"])
@@ -380,6 +381,7 @@ def _practice(args: argparse.Namespace) -> int:
             args.workers,
             options=options,
             learning_rate=rate,
+            grasp=args.grasp,
         )
         drawn = pours
     else:
@@ -394,6 +396,7 @@ def _practice(args: argparse.Namespace) -> int:
             args.workers,
             options=options,
             learning_rate=rate,
+            grasp=args.grasp,
         )
         drawn = pours * len(result["rounds"])
     if args.calibrate is not None:  # on practice contexts after every one drawn so far
@@ -406,6 +409,7 @@ def _practice(args: argparse.Namespace) -> int:
             args.seed,
             args.workers,
             options=options,
+            grasp=args.grasp,
         )
     write_json(out / "practice.json", result)
     print(json.dumps(result))
@@ -446,12 +450,12 @@ def _evaluate_qmatrix(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
-
     lstm_only = (
         ("--surge-guard", args.surge_guard),
         ("--finish-share", args.finish_share),
         ("--gip-learning-rate", args.gip_learning_rate),
         ("--calibrate", args.calibrate),
+        ("--grasp", args.grasp),
     )
     for flag, given in lstm_only:
         if given not in (None, False) and args.learner != "lstm":
@@ -527,6 +531,13 @@ def _scene_kind(name: str) -> str:
 
 
 CONTAINER_HELP = "the container the arm pours from (`cbmc containers`)"
+DEFAULT_GRASP_NAME = "behind"
+"""``cbmc.robots.scene.DEFAULT_GRASP``, here without importing MuJoCo to parse a command line
+(a test holds the two equal)."""
+GRASP_HELP = (
+    "where the hand holds the container from in every pour and practice: behind (default) "
+    "or left (cbmc.robots.scene.GRASPS; ours, beyond paper 000)"
+)
 FINISH_HELP = (
     f"lstm: the skill brings the cup upright itself once its tilt back has passed this share "
     f"of its largest tilt (PouringLSTM's finish_share; default {FINISH_SHARE:g})"
@@ -754,6 +765,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="lstm: each batch GiP's model calibrated on N more practices, and Table III's "
         "after-GiP pours with it (cbmc practice --calibrate; ours, beyond paper 000)",
     )
+    evaluate.add_argument("--grasp", type=arguments.grasp, help="lstm: " + GRASP_HELP)
     evaluate.add_argument("--workers", type=arguments.count, default=1)
     evaluate.add_argument("--executor", choices=["process", "ray"], default="process")
     evaluate.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)
@@ -813,6 +825,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         help="then N more practices with the fine-tuned model and model-calibrated.npz, asked "
         "for each goal less what the scale weighed them over (ours, beyond paper 000)",
+    )
+    practice.add_argument(
+        "--grasp", type=arguments.grasp, default=DEFAULT_GRASP_NAME, help=GRASP_HELP
     )
     practice.add_argument("--workers", type=arguments.count, default=1)
     practice.add_argument("--seed", type=arguments.seed, default=0)

@@ -81,6 +81,65 @@ def test_practice_pours_and_their_models_carry_the_grasp(tmp_path, gip_without_p
     assert provenances[0]["grasp"] == "left" and "grasp" not in provenances[1]
 
 
+def test_cbmc_practice_and_the_lstm_campaign_hold_every_container_from_the_grasp_given(
+    tmp_path, monkeypatch, capsys, gip_without_pours
+):
+    """``--grasp left`` reaches every practice of ``cbmc practice`` (batch and gradual) and
+    every pour and GiP of ``cbmc evaluate --learner lstm``, baselines included; the campaign
+    records it and does not resume without it; a grasp that is not one is a one-line exit 2."""
+    import json
+
+    from cbmc.cli import DEFAULT_GRASP_NAME, main
+    from cbmc.learners.lstm import random_weights, save_weights
+    from cbmc.robots.scene import DEFAULT_GRASP
+    from cbmc.runner.evaluation import pours
+
+    pytest.importorskip("torch")  # the LSTM's commands ask for it
+    assert DEFAULT_GRASP_NAME == DEFAULT_GRASP
+    seen, provenances = gip_without_pours
+    weights = tmp_path / "m.npz"
+    save_weights(random_weights(seed=3), weights)
+    argv = ["practice", "--container", "wine-bottle", "--weights", str(weights), "--pours", "2"]
+    assert main([*argv, "--out", str(tmp_path / "b"), "--grasp", "left"]) == 0
+    gradual = ["--mode", "gradual", "--rounds", "1", "--grasp", "left"]
+    assert main([*argv, "--out", str(tmp_path / "g"), *gradual]) == 0
+    assert len(seen) == 6 and {s.context.grasp for s in seen} == {"left"}
+    assert [p["grasp"] for p in provenances] == ["left", "left"]  # batch, gradual round 1
+    capsys.readouterr()
+    assert main([*argv, "--out", str(tmp_path / "x"), "--grasp", "above"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "'above' is not a grasp (choose from behind, left)" in err and len(err.splitlines()) == 1
+
+    specs, grasps = [], []
+
+    def series(these, ledger, *args):
+        specs.extend(these)
+        line = {"ok": True, "ended_by": "converged", "error_ml": 1.0, "spilled_ml": 0.0}
+        line.update(scale_ml=11.0, poured_ml=11.0, wall_time_s=1.0)
+        return [{**line, "name": s.name, "container": s.name.split("_")[1]} for s in these]
+
+    def gip(base, container, n, out, *args, grasp=DEFAULT_GRASP, **kw):
+        grasps.append(grasp)
+        return {"mode": "batch", "model": str(base), "rounds": []}
+
+    monkeypatch.setattr(pours, "run_series", series)
+    monkeypatch.setattr(pours, "gip_batch", gip)
+    monkeypatch.setattr(pours, "gip_gradual", gip)
+    out = tmp_path / "c"
+    argv = ["evaluate", "--learner", "lstm", "--episodes", "1", "--weights", str(weights)]
+    assert main([*argv, "--out", str(out), "--grasp", "left"]) == 0
+    assert {s.learner for s in specs} == {"lstm", *pours.BASELINES}
+    assert {s.context.grasp for s in specs} == {"left"} and grasps == ["left"] * 4
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"]["grasp"] == "left"
+    assert summary["made_by"].endswith("--grasp left")
+    capsys.readouterr()
+    assert main([*argv, "--out", str(out)]) == 2  # held from behind it is another campaign
+    assert "grasp" in capsys.readouterr().err
+    assert main(["evaluate", "--learner", "rf", "--grasp", "left", "--out", str(out)]) == 2
+    assert "--grasp is for --learner lstm" in capsys.readouterr().err
+
+
 def test_a_fill_is_the_liquid_really_in_the_cup_and_a_particle_its_own_volume():
     cup = SceneConfig().cup
     assert cup.capacity_m3 * 1e6 == pytest.approx(816.81, abs=0.01)  # pi 5^2 (10.8 - 0.4) ml

@@ -414,14 +414,18 @@ def gip_gradual(
     executor: str = "process",
     options: tuple[tuple[str, Any], ...] = (),
     learning_rate: float = FINE_TUNE_LEARNING_RATE,
+    grasp: str = DEFAULT_GRASP,
 ) -> dict[str, Any]:
     """Algorithm 1 (gradual fine-tuning), see the module; returns each round's error
-    (``options``: the skill's, ``PourSpec``; each fine-tuning at ``learning_rate``)."""
+    (``options``: the skill's, ``PourSpec``; each fine-tuning at ``learning_rate``; ``grasp``:
+    where the hand holds the container from, ``cbmc.robots.scene.GRASPS``)."""
     out = Path(out)
     model, data, history = str(base), [], []
     for k in range(rounds + 1):
         here = out / f"round-{k}"
-        specs = practice_specs(container, pours, model, here, seed, k * pours, frame, options)
+        specs = practice_specs(
+            container, pours, model, here, seed, k * pours, frame, options, grasp
+        )
         lines = run_series(specs, here / "practice.jsonl", workers, progress, executor)
         error = series_error_ml(lines) if lines else float("inf")
         history.append(
@@ -447,7 +451,7 @@ def gip_gradual(
                     "round": k + 1,
                     "container": container,
                     "seed": seed,
-                    **_options_provenance(options),
+                    **_options_provenance(options, grasp),
                 },
                 learning_rate=learning_rate,
                 epochs=epochs,

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +34,7 @@ import numpy as np
 
 from cbmc.errors import CbmcError
 from cbmc.learners.lstm_skill import FINISH_SHARE
+from cbmc.robots.scene import DEFAULT_GRASP, GRASPS
 from cbmc.runner.evaluation.campaign import campaign_lock, keep_settings
 from cbmc.runner.pour_trial import default_frame, draw_pour_context
 from cbmc.runner.practice import (
@@ -64,6 +66,7 @@ SETTINGS_BEFORE = {
     "finish_share": FINISH_SHARE,
     "gip_learning_rate": FINE_TUNE_LEARNING_RATE,
     "calibrate_pours": 0,
+    "grasp": DEFAULT_GRASP,
 }
 """What a campaign written before these settings existed ran with (it resumes as such)."""
 EVAL_STREAM = 0x0E7A  # evaluation contexts apart from the practices' and demonstrations'
@@ -95,8 +98,6 @@ PAPER = {
 def train_m0(out: Path, epochs: int, seed: int, sequences: str | Path | None = None) -> Path:
     """M0 from the single pours of the sequence data set, written to ``out`` (and its
     training curve beside it). Needs torch."""
-    from dataclasses import replace
-
     from cbmc.learners.lstm import save_weights
     from cbmc.learners.lstm_training import TrainingSettings, pour_arrays, train
     from cbmc.learners.sequence_set import read_sequence_set
@@ -136,14 +137,16 @@ def pour_specs(
     weights: str | None,
     frame: str,
     options: tuple[tuple[str, Any], ...] = (),
+    grasp: str = DEFAULT_GRASP,
 ) -> list[PourSpec]:
     """``pours`` evaluation pours per container (the same contexts for every model;
-    ``options``: the skill's, ``PourSpec``)."""
+    ``options``: the skill's, ``PourSpec``; ``grasp``: where the hand holds the container
+    from, ``cbmc.robots.scene.GRASPS``)."""
     return [
         PourSpec(
             f"{name}_{c}_{i:03d}",
             learner,
-            draw_pour_context(c, seed, i, EVAL_STREAM),
+            replace(draw_pour_context(c, seed, i, EVAL_STREAM), grasp=grasp),
             weights,
             frame,
             options=options,
@@ -286,6 +289,7 @@ def evaluate_lstm(
     finish_share: float | None = None,
     gip_learning_rate: float = FINE_TUNE_LEARNING_RATE,
     calibrate_pours: int = 0,
+    grasp: str = DEFAULT_GRASP,
 ) -> dict[str, Any]:
     """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``.
     ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``);
@@ -296,7 +300,10 @@ def evaluate_lstm(
     fine-tuning's (default the paper's 1e-4); ``calibrate_pours`` > 0: each batch GiP's
     model is calibrated on that many more practices (``cbmc.runner.practice.calibrate``;
     ours) and Table III's after-GiP pours run the calibrated model (gradual GiP, Table IV,
-    stays the paper's)."""
+    stays the paper's); ``grasp``: where the hand holds every container from, in every pour
+    and practice (``cbmc.robots.scene.GRASPS``; ours: paper 000 holds each one way)."""
+    if grasp not in GRASPS:
+        raise CbmcError(f"unknown grasp {grasp!r}: one of {', '.join(sorted(GRASPS))}")
     if min(pours, practice, round_pours, epochs, workers) < 1 or min(rounds, calibrate_pours) < 0:
         raise CbmcError(
             "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1, "
@@ -317,6 +324,7 @@ def evaluate_lstm(
         "finish_share": FINISH_SHARE if finish_share is None else float(finish_share),
         "gip_learning_rate": float(gip_learning_rate),
         "calibrate_pours": int(calibrate_pours),
+        "grasp": grasp,
     }
     options = skill_options(surge_guard, finish_share)
     frame_path = str(frame or default_frame())
@@ -330,10 +338,12 @@ def evaluate_lstm(
             train_m0(m0, epochs, seed)
         ledger = out / "episodes.jsonl"
         specs = pour_specs(
-            "m0", "lstm", (*SIMILAR, *NOVEL), pours, seed, str(m0), frame_path, options
+            "m0", "lstm", (*SIMILAR, *NOVEL), pours, seed, str(m0), frame_path, options, grasp
         )
         for b in BASELINES:
-            specs += pour_specs(b, b, BASELINE_CONTAINERS, pours, seed, None, frame_path)
+            specs += pour_specs(
+                b, b, BASELINE_CONTAINERS, pours, seed, None, frame_path, grasp=grasp
+            )
         lines = run_series(specs, ledger, workers, progress, executor)
         gip = {}
         run = {
@@ -341,6 +351,7 @@ def evaluate_lstm(
             "executor": executor,
             "options": options,
             "learning_rate": gip_learning_rate,
+            "grasp": grasp,
         }
         for c in NOVEL:
             gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress, **run)
@@ -358,9 +369,12 @@ def evaluate_lstm(
                     frame_path,
                     executor,
                     options,
+                    grasp,
                 )
                 model = gip[c]["calibration"]["model"]
-            specs += pour_specs(f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path, options)
+            specs += pour_specs(
+                f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path, options, grasp
+            )
         lines = run_series(specs, ledger, workers, progress, executor)
         gradual = gip_gradual(
             m0,
@@ -396,6 +410,7 @@ def evaluate_lstm(
                     else ""
                 )
                 + (f" --calibrate {calibrate_pours}" if calibrate_pours else "")
+                + (f" --grasp {grasp}" if grasp != DEFAULT_GRASP else "")
             ),
             "settings": settings,
             "model": str(m0),
