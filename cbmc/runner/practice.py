@@ -260,9 +260,8 @@ def series_error_ml(lines: Sequence[dict[str, Any]]) -> float:
 def goal_offset_ml(lines: Sequence[dict[str, Any]]) -> float:
     """How much a model pours over its goals, as the robot weighs it: mean (scale reading -
     goal) [ml] of its practice pours that the skill ended (``ended_by == "converged"``;
-    ``PouringLSTM``'s ``goal_offset_ml``; ours, beyond paper 000). A pour its phase's time
-    limit stopped says nothing of where the skill stops, only that it could not pour: counted,
-    two such pours of the wine bottle pulled an over-pouring model's offset to -25 ml. The
+    ``PouringLSTM``'s ``goal_offset_ml``; ours, beyond paper 000). A pour that its phase's
+    time limit stopped says that the model could not pour there, not where it stops. The
     scale also weighs what lands on the glass's rim, so the glass comes out about that much
     short of a goal asked for this way."""
     ended = offset_pours(lines)
