@@ -654,6 +654,10 @@ def test_the_learning_rate_flags_reach_gip_and_the_campaign_records_its_own(
     summary = json.loads((out / "summary.json").read_text())
     assert summary["settings"]["gip_learning_rate"] == 1e-3
     assert summary["made_by"].endswith("--gip-learning-rate 0.001")
+    assert (
+        f"--practice 36 --round-pours 10 --rounds 3 --epochs 150 --seed 1 --weights {weights}"
+        in (summary["made_by"])
+    )  # all it takes to run the campaign again
     capsys.readouterr()
     assert main([*argv, "--out", str(out)]) == 2  # not resumed at another rate
     assert "gip_learning_rate" in capsys.readouterr().err

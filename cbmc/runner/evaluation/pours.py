@@ -401,7 +401,11 @@ def evaluate_lstm(
         after = {c: by_container(lines, f"gip-{c}").get(c, {}) for c in NOVEL}
         summary = {
             "made_by": (
-                f"cbmc evaluate --learner lstm --episodes {pours} --practice {practice} --out {out}"
+                f"cbmc evaluate --learner lstm --episodes {pours} --practice {practice} "
+                f"--round-pours {round_pours} --rounds {rounds} --epochs {epochs} --seed {seed}"
+                + (f" --weights {weights}" if weights is not None else "")
+                + (f" --frame {frame}" if frame is not None else "")
+                + f" --out {out}"
                 + (" --surge-guard" if surge_guard else "")
                 + (f" --finish-share {finish_share:g}" if finish_share is not None else "")
                 + (
