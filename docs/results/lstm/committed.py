@@ -7,7 +7,6 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -45,9 +44,8 @@ def pour_again(
     ledger = out / "episodes.jsonl"
 
     def pour(prefix: str, weights: str | Path, chosen: list[str]) -> None:
-        specs = pour_specs(prefix, "lstm", chosen, pours, SEED, str(weights), frame)
-        held = [replace(s, context=replace(s.context, grasp=grasp), options=options) for s in specs]
-        run_series(held, ledger, workers)
+        specs = pour_specs(prefix, "lstm", chosen, pours, SEED, str(weights), frame, options, grasp)
+        run_series(specs, ledger, workers)
 
     pour("m0" if model == M0 else model.stem, model, containers)
     rate = {} if learning_rate is None else {"learning_rate": learning_rate}
