@@ -347,6 +347,7 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
         **({} if args.gip_learning_rate is None else {"gip_learning_rate": args.gip_learning_rate}),
         calibrate_pours=args.calibrate or 0,
         grasp=args.grasp or DEFAULT_GRASP_NAME,
+        novel_grasp=args.novel_grasp,
     )
     failed = summary["pours_failed_to_run"]
     return _campaign_report(args, "tables.md", failed, "pours", summary["headline"])
@@ -456,6 +457,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         ("--gip-learning-rate", args.gip_learning_rate),
         ("--calibrate", args.calibrate),
         ("--grasp", args.grasp),
+        ("--novel-grasp", args.novel_grasp),
     )
     for flag, given in lstm_only:
         if given not in (None, False) and args.learner != "lstm":
@@ -766,6 +768,12 @@ def build_parser() -> argparse.ArgumentParser:
         "after-GiP pours with it (cbmc practice --calibrate; ours, beyond paper 000)",
     )
     evaluate.add_argument("--grasp", type=arguments.grasp, help="lstm: " + GRASP_HELP)
+    evaluate.add_argument(
+        "--novel-grasp",
+        type=arguments.grasp,
+        help="lstm: the novel containers' grasp instead (their pours, GiP practices and "
+        "calibration; default: --grasp's), e.g. left for the bottles, the cups as --grasp",
+    )
     evaluate.add_argument("--workers", type=arguments.count, default=1)
     evaluate.add_argument("--executor", choices=["process", "ray"], default="process")
     evaluate.add_argument("--out", required=True, metavar="DIR", type=arguments.output_folder)

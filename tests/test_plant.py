@@ -139,6 +139,22 @@ def test_cbmc_practice_and_the_lstm_campaign_hold_every_container_from_the_grasp
     assert main(["evaluate", "--learner", "rf", "--grasp", "left", "--out", str(out)]) == 2
     assert "--grasp is for --learner lstm" in capsys.readouterr().err
 
+    # --novel-grasp: the novel containers (and every GiP) from the left, the cups from behind
+    specs.clear(), grasps.clear()
+    out = tmp_path / "n"
+    assert main([*argv, "--out", str(out), "--novel-grasp", "left"]) == 0
+    held = {(s.name.split("_")[1], s.context.grasp) for s in specs}
+    assert {c for c, g in held if g == "left"} == set(pours.NOVEL)
+    assert {c for c, g in held if g == "behind"} == set(pours.SIMILAR)  # baselines' too
+    assert grasps == ["left"] * 4
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["settings"]["grasp"] == "behind"
+    assert summary["settings"]["novel_grasp"] == "left"
+    assert summary["made_by"].endswith("--novel-grasp left")
+    capsys.readouterr()
+    assert main([*argv, "--out", str(out)]) == 2  # every container from behind: another one
+    assert "novel_grasp" in capsys.readouterr().err
+
 
 def test_a_fill_is_the_liquid_really_in_the_cup_and_a_particle_its_own_volume():
     cup = SceneConfig().cup

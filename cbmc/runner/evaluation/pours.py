@@ -67,6 +67,7 @@ SETTINGS_BEFORE = {
     "gip_learning_rate": FINE_TUNE_LEARNING_RATE,
     "calibrate_pours": 0,
     "grasp": DEFAULT_GRASP,
+    "novel_grasp": None,
 }
 """What a campaign written before these settings existed ran with (it resumes as such)."""
 EVAL_STREAM = 0x0E7A  # evaluation contexts apart from the practices' and demonstrations'
@@ -290,6 +291,7 @@ def evaluate_lstm(
     gip_learning_rate: float = FINE_TUNE_LEARNING_RATE,
     calibrate_pours: int = 0,
     grasp: str = DEFAULT_GRASP,
+    novel_grasp: str | None = None,
 ) -> dict[str, Any]:
     """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``.
     ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``);
@@ -301,9 +303,15 @@ def evaluate_lstm(
     model is calibrated on that many more practices (``cbmc.runner.practice.calibrate``;
     ours) and Table III's after-GiP pours run the calibrated model (gradual GiP, Table IV,
     stays the paper's); ``grasp``: where the hand holds every container from, in every pour
-    and practice (``cbmc.robots.scene.GRASPS``; ours: paper 000 holds each one way)."""
-    if grasp not in GRASPS:
-        raise CbmcError(f"unknown grasp {grasp!r}: one of {', '.join(sorted(GRASPS))}")
+    and practice (``cbmc.robots.scene.GRASPS``; ours: paper 000 holds each one way);
+    ``novel_grasp``: the novel containers' instead (their pours before and after GiP, every
+    practice and calibration, gradual GiP; None: ``grasp``), so the bottles can be held from
+    the side that tilts them by the flange while the cups keep theirs."""
+    for given in (grasp, novel_grasp):
+        if given is not None and given not in GRASPS:
+            raise CbmcError(f"unknown grasp {given!r}: one of {', '.join(sorted(GRASPS))}")
+    novel_grasp = None if novel_grasp == grasp else novel_grasp
+    held_novel = grasp if novel_grasp is None else novel_grasp
     if min(pours, practice, round_pours, epochs, workers) < 1 or min(rounds, calibrate_pours) < 0:
         raise CbmcError(
             "--episodes, --practice, --round-pours, --epochs and --workers must be >= 1, "
@@ -325,6 +333,7 @@ def evaluate_lstm(
         "gip_learning_rate": float(gip_learning_rate),
         "calibrate_pours": int(calibrate_pours),
         "grasp": grasp,
+        "novel_grasp": novel_grasp,
     }
     options = skill_options(surge_guard, finish_share)
     frame_path = str(frame or default_frame())
@@ -337,8 +346,9 @@ def evaluate_lstm(
         elif not m0.exists():
             train_m0(m0, epochs, seed)
         ledger = out / "episodes.jsonl"
-        specs = pour_specs(
-            "m0", "lstm", (*SIMILAR, *NOVEL), pours, seed, str(m0), frame_path, options, grasp
+        specs = pour_specs("m0", "lstm", SIMILAR, pours, seed, str(m0), frame_path, options, grasp)
+        specs += pour_specs(
+            "m0", "lstm", NOVEL, pours, seed, str(m0), frame_path, options, held_novel
         )
         for b in BASELINES:
             specs += pour_specs(
@@ -351,7 +361,7 @@ def evaluate_lstm(
             "executor": executor,
             "options": options,
             "learning_rate": gip_learning_rate,
-            "grasp": grasp,
+            "grasp": held_novel,
         }
         for c in NOVEL:
             gip[c] = gip_batch(m0, c, practice, out / "gip" / c, seed, workers, progress, **run)
@@ -369,11 +379,11 @@ def evaluate_lstm(
                     frame_path,
                     executor,
                     options,
-                    grasp,
+                    held_novel,
                 )
                 model = gip[c]["calibration"]["model"]
             specs += pour_specs(
-                f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path, options, grasp
+                f"gip-{c}", "lstm", (c,), pours, seed, model, frame_path, options, held_novel
             )
         lines = run_series(specs, ledger, workers, progress, executor)
         gradual = gip_gradual(
@@ -415,6 +425,7 @@ def evaluate_lstm(
                 )
                 + (f" --calibrate {calibrate_pours}" if calibrate_pours else "")
                 + (f" --grasp {grasp}" if grasp != DEFAULT_GRASP else "")
+                + (f" --novel-grasp {novel_grasp}" if novel_grasp is not None else "")
             ),
             "settings": settings,
             "model": str(m0),
