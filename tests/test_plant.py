@@ -140,7 +140,8 @@ def test_cbmc_practice_and_the_lstm_campaign_hold_every_container_from_the_grasp
     assert "--grasp is for --learner lstm" in capsys.readouterr().err
 
     # --novel-grasp: the novel containers (and every GiP) from the left, the cups from behind
-    specs.clear(), grasps.clear()
+    specs.clear()
+    grasps.clear()
     out = tmp_path / "n"
     assert main([*argv, "--out", str(out), "--novel-grasp", "left"]) == 0
     held = {(s.name.split("_")[1], s.context.grasp) for s in specs}
