@@ -343,6 +343,7 @@ def _evaluate_lstm(args: argparse.Namespace) -> int:
         frame=args.frame,
         executor=args.executor,
         surge_guard=args.surge_guard,
+        stream_guard=args.stream_guard,
         finish_share=args.finish_share,
         **({} if args.gip_learning_rate is None else {"gip_learning_rate": args.gip_learning_rate}),
         calibrate_pours=args.calibrate or 0,
@@ -368,7 +369,7 @@ def _practice(args: argparse.Namespace) -> int:
     _need_torch("cbmc practice")
     container = _container(args.container)
     base = _weights(args.weights)
-    options = skill_options(args.surge_guard, args.finish_share)
+    options = skill_options(args.surge_guard, args.finish_share, args.stream_guard)
     rate = FINE_TUNE_LEARNING_RATE if args.learning_rate is None else args.learning_rate
     out = Path(args.out)
     pours = args.pours or (36 if args.mode == "batch" else 10)  # paper 000's
@@ -453,6 +454,7 @@ def _evaluate_qmatrix(args: argparse.Namespace) -> int:
 def _evaluate(args: argparse.Namespace) -> int:
     lstm_only = (
         ("--surge-guard", args.surge_guard),
+        ("--stream-guard", args.stream_guard),
         ("--finish-share", args.finish_share),
         ("--gip-learning-rate", args.gip_learning_rate),
         ("--calibrate", args.calibrate),
@@ -543,6 +545,10 @@ GRASP_HELP = (
 FINISH_HELP = (
     f"lstm: the skill brings the cup upright itself once its tilt back has passed this share "
     f"of its largest tilt (PouringLSTM's finish_share; default {FINISH_SHARE:g})"
+)
+STREAM_HELP = (
+    "the LSTM's pours and practices with the stream guard (cbmc.learners.stream_guard: the "
+    "tilt held where the wetted arc of the lip stays over the glass; ours, beyond paper 000)"
 )
 
 
@@ -754,6 +760,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="lstm: the LSTM's pours and practices with the surge guard "
         "(cbmc.learners.surge_guard; ours, beyond paper 000; the baselines stay without it)",
     )
+    evaluate.add_argument("--stream-guard", action="store_true", help="lstm: " + STREAM_HELP)
     evaluate.add_argument("--finish-share", type=arguments.share, help=FINISH_HELP)
     evaluate.add_argument(
         "--gip-learning-rate",
@@ -821,6 +828,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="practise with the surge guard (cbmc.learners.surge_guard: the wrist F/T caps "
         "the tilt after a bottle's dump; ours, beyond paper 000)",
     )
+    practice.add_argument("--stream-guard", action="store_true", help=STREAM_HELP)
     practice.add_argument("--finish-share", type=arguments.share, help=FINISH_HELP)
     practice.add_argument(
         "--learning-rate",

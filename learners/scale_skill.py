@@ -15,7 +15,10 @@ whose tilt back stops short of upright, beyond where its demonstrations ended, w
 otherwise hold the cup tilted, its pour over, until the phase times out). With ``pour_low``
 the cup's bottom height is streamed too, the lip held just over the rim (``SHAPE``).
 With ``surge_guard`` the command passes ``cbmc.learners.surge_guard.SurgeGuard`` (the
-wrist F/T's weight caps the tilt after a surge). A subclass gives the rule,
+wrist F/T's weight caps the tilt after a surge); with ``stream_guard``,
+``cbmc.learners.stream_guard.StreamGuard`` (the tilt held where the wetted arc of the lip,
+hence the stream, stays within ``stream_reach_share`` of the glass's radius of its axis;
+told ``GEOMETRY``). A subclass gives the rule,
 ``command(tilt_rad, volume_ml) -> omega`` [rad/s], and ``begin_pour()`` to reset its state.
 A broken sample (NaN) holds the last values. A skill that pours by time and tilt alone
 (``uses_scale = False``: paper 003's tilt profile onto the turntable, where no scale is)
@@ -32,6 +35,7 @@ import numpy as np
 
 from cbmc.learners.base import Sensors, StreamedValue, sensor
 from cbmc.learners.lip_height import LipHeight
+from cbmc.learners.stream_guard import REACH_SHARE, StreamGuard
 from cbmc.learners.surge_guard import SurgeGuard
 from cbmc.learners.tilt_stream import TiltStream
 
@@ -64,6 +68,12 @@ the demonstrators aim it). With the lip 2.5 cm short, the base's default, M0's T
 pours spilled 1.9-5.9x as much (docs/results/lstm/lip-short-1cm.json)."""
 
 
+GEOMETRY = ("inner_wall", "glass_radius_m")
+"""What a skill with ``stream_guard`` must be told (``cbmc.runner.drinks.learner_context``
+gives both): the held container's inner wall ((z, r) points [m], floor to lip) and the
+receiving glass's inner radius [m]."""
+
+
 class ScaleTiltSkill:
     """Base of the tilt-and-scale pouring skills (see the module)."""
 
@@ -83,6 +93,8 @@ class ScaleTiltSkill:
         finish_share: float | None = None,
         pour_low: bool = False,
         surge_guard: bool = False,
+        stream_guard: bool = False,
+        stream_reach_share: float = REACH_SHARE,
     ) -> None:
         self.channel, self.rate_hz, self.target = channel, rate_hz, target
         self.tolerance_m, self.rate_margin_rad_s, self.lip_short_m = (
@@ -95,6 +107,7 @@ class ScaleTiltSkill:
             raise ValueError(f"finish_share must lie in (0, 1), not {finish_share}")
         self.finish_share, self.pour_low = finish_share, pour_low
         self.guard = SurgeGuard() if surge_guard else None
+        self.stream_guard = StreamGuard(stream_reach_share) if stream_guard else None
         self._phase: str | None = None
 
     @staticmethod
@@ -111,7 +124,7 @@ class ScaleTiltSkill:
         raise NotImplementedError
 
     # -- the streamed learner's protocol -------------------------------------------------
-    def reset(self, context: Mapping[str, float]) -> None:
+    def reset(self, context: Mapping[str, Any]) -> None:
         """A new episode: the container and the goal (``CONTEXT``) from ``context``."""
         missing = [k for k in CONTEXT if k not in context]
         if missing:
@@ -126,6 +139,10 @@ class ScaleTiltSkill:
             math.isfinite(v) and v > 0.0 for v in self._shape
         ):
             raise ValueError(f"the context's {' and '.join(SHAPE)} must both be > 0 if given")
+        missing = [k for k in GEOMETRY if k not in context]
+        if self.stream_guard is not None and missing:
+            raise ValueError(f"the stream guard must be told {' and '.join(missing)}")
+        self._geometry = tuple(context[k] for k in GEOMETRY) if not missing else None
         self._phase = None
         if self.guard is not None:
             self.guard.begin(values["density_kg_m3"])
@@ -153,6 +170,9 @@ class ScaleTiltSkill:
         self._tilted, self._returning, self._peak_rad = False, False, 0.0
         if self.guard is not None and self._phase is not None:
             self.guard.begin(c["density_kg_m3"])  # its surges stay readable after the pour
+        if self.stream_guard is not None and self._phase is not None:
+            wall, glass_radius = self._geometry
+            self.stream_guard.begin(wall, c["volume_ml"], float(glass_radius), self.lip_short_m)
         self.begin_pour()
 
     def update(self, sensors: Sensors) -> dict[str, StreamedValue]:
@@ -179,6 +199,9 @@ class ScaleTiltSkill:
             omega = float(self.command(tilt, volume))
             if not math.isfinite(omega):
                 omega = 0.0  # a rule that breaks holds the tilt
+        if self.stream_guard is not None:
+            now = float(sensor(sensors, "time_s"))
+            omega = self.stream_guard.command(now, tilt, volume, omega)
         if self.guard is not None:
             omega = self.guard.command(sensors, tilt, omega)
         alpha = self._stream.advance(omega, 1.0 / self.rate_hz)

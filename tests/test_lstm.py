@@ -499,6 +499,7 @@ def _converged_series(seen: list) -> Callable[..., list[dict[str, Any]]]:
 
 SKILL_FLAGS = [  # the flag, the skill's options it gives, the campaign's setting and value
     (["--surge-guard"], (("surge_guard", True),), "surge_guard", True),
+    (["--stream-guard"], (("stream_guard", True),), "stream_guard", True),
     (["--finish-share", "0.9"], (("finish_share", 0.9),), "finish_share", 0.9),
 ]
 

@@ -102,12 +102,13 @@ class DrinksResult:
         return {**self.episode.to_dict(), "drinks": [d.to_dict() for d in self.drinks]}
 
 
-def learner_context(config: SceneConfig) -> dict[str, float]:
+def learner_context(config: SceneConfig) -> dict[str, Any]:
     """What a pouring learner is told of the held container [m], the fill [ml] and the
     liquid [kg/m^3] (the robot knows what it holds): its height, lip radius, body curvature
     kappa = 2 / d (paper 000's h and kappa), the volume in it (paper 000's v_initial) and
-    the liquid's density (the scale reads kg), and for where it may be held over the glass
-    its widest outer radius and a bottle's shoulder height (``Container.shoulder_m``)."""
+    the liquid's density (the scale reads kg), for where it may be held over the glass
+    its widest outer radius and a bottle's shoulder height (``Container.shoulder_m``), and
+    its inner wall ((z, r) points) and the glass's inner radius (the target's opening)."""
     cup = config.cup
     return {
         "cup_height_m": cup.height_m,
@@ -117,6 +118,8 @@ def learner_context(config: SceneConfig) -> dict[str, float]:
         "shoulder_m": cup.shoulder_m,
         "volume_ml": config.fill * cup.capacity_m3 * 1e6,
         "density_kg_m3": config.liquid_spec.density_kg_m3,
+        "inner_wall": cup.wall,
+        "glass_radius_m": config.glass.lip_radius_m,
     }
 
 

@@ -57,14 +57,16 @@ class PourSpec:
 
 
 def skill_options(
-    surge_guard: bool = False, finish_share: float | None = None
+    surge_guard: bool = False, finish_share: float | None = None, stream_guard: bool = False
 ) -> tuple[tuple[str, Any], ...]:
     """The LSTM skill's ``PourSpec.options`` for ``cbmc evaluate`` and ``cbmc practice``:
-    only what differs from ``PouringLSTM``'s defaults (the surge guard off, the finish at
+    only what differs from ``PouringLSTM``'s defaults (both guards off, the finish at
     ``FINISH_SHARE``), so that a campaign run without them keeps its options ``()``."""
     from cbmc.learners.lstm_skill import FINISH_SHARE
 
     options: tuple[tuple[str, Any], ...] = (("surge_guard", True),) if surge_guard else ()
+    if stream_guard:
+        options += (("stream_guard", True),)
     if finish_share is not None and finish_share != FINISH_SHARE:
         options += (("finish_share", float(finish_share)),)
     return options
@@ -127,6 +129,9 @@ def run_pour_spec(spec: PourSpec) -> dict[str, Any]:
         guard = getattr(skill, "guard", None)
         if guard is not None:  # the surge guard's firings (cbmc.learners.surge_guard)
             line["surges"] = guard.surges
+        stream = getattr(skill, "stream_guard", None)
+        if stream is not None:  # how long the stream guard held the tilt under the rule's
+            line["stream_limited_s"] = round(stream.limited_s, 3)
         if spec.record is not None:
             Path(spec.record).parent.mkdir(parents=True, exist_ok=True)
             write_sequence_set(spec.record, [pour], {"rate_hz": 60.0, "made_by": "cbmc practice"})

@@ -63,6 +63,7 @@ BASELINE_CONTAINERS = ("paper002-cup", "similar-bubble-cup")
 GRADUAL_CONTAINER = "wine-bottle"
 SETTINGS_BEFORE = {
     "surge_guard": False,
+    "stream_guard": False,
     "finish_share": FINISH_SHARE,
     "gip_learning_rate": FINE_TUNE_LEARNING_RATE,
     "calibrate_pours": 0,
@@ -292,11 +293,13 @@ def evaluate_lstm(
     calibrate_pours: int = 0,
     grasp: str = DEFAULT_GRASP,
     novel_grasp: str | None = None,
+    stream_guard: bool = False,
 ) -> dict[str, Any]:
     """Run (or resume) the campaign under ``out``; write ``summary.json`` and ``tables.md``.
     ``frame``: the pours' motion frame (default ``motionframes/pour-stream.yaml``);
     ``surge_guard``: the LSTM's pours and practices run with the surge guard
-    (``cbmc.learners.surge_guard``, ours, not paper 000's); ``finish_share``: the LSTM
+    (``cbmc.learners.surge_guard``, ours, not paper 000's); ``stream_guard``: with the
+    stream guard (``cbmc.learners.stream_guard``, ours); ``finish_share``: the LSTM
     skill's (None: ``PouringLSTM``'s default, ``FINISH_SHARE``); the constant-velocity
     baselines stay the paper's rules, without either; ``gip_learning_rate``: every GiP
     fine-tuning's (default the paper's 1e-4); ``calibrate_pours`` > 0: each batch GiP's
@@ -329,13 +332,14 @@ def evaluate_lstm(
         "weights": None if weights is None else str(weights),
         "frame": None if frame is None else str(frame),
         "surge_guard": surge_guard,
+        "stream_guard": stream_guard,
         "finish_share": FINISH_SHARE if finish_share is None else float(finish_share),
         "gip_learning_rate": float(gip_learning_rate),
         "calibrate_pours": int(calibrate_pours),
         "grasp": grasp,
         "novel_grasp": novel_grasp,
     }
-    options = skill_options(surge_guard, finish_share)
+    options = skill_options(surge_guard, finish_share, stream_guard)
     frame_path = str(frame or default_frame())
     started = time.perf_counter()
     with campaign_lock(out):
@@ -417,6 +421,7 @@ def evaluate_lstm(
                 + (f" --frame {frame}" if frame is not None else "")
                 + f" --out {out}"
                 + (" --surge-guard" if surge_guard else "")
+                + (" --stream-guard" if stream_guard else "")
                 + (f" --finish-share {finish_share:g}" if finish_share is not None else "")
                 + (
                     f" --gip-learning-rate {gip_learning_rate:g}"

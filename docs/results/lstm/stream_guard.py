@@ -1,0 +1,73 @@
+"""The LSTM with the stream guard (``cbmc.learners.stream_guard``, ours, beyond paper 000)
+on a campaign's contexts, each pour beside the same pour without it.
+
+``episodes.jsonl``: the model (``--weights``; its pours named ``--prefix``, as the
+campaign named them) pours the campaign's contexts (``cbmc.runner.evaluation.pours``'s
+``pour_specs``: the same names, fills and goals for ``--pours`` and ``--seed``) in
+``--containers`` with ``stream_guard`` and ``--finish-share``; each line also says how long
+the guard held the tilt under the network's (``stream_limited_s``). Resumes from the
+ledger. ``against.json``: each pour beside the same pour of ``--against`` (``low_pour.py``).
+With ``--practice``, the campaign's practice contexts instead (``practice_specs``: GiP's,
+named ``practice_<container>_NNNN``, recorded under ``practice/``; nothing to set them
+beside): where a guard's constant
+is chosen, not on the evaluation's contexts.
+
+    python docs/results/lstm/stream_guard.py /tmp/stream \\
+        --weights docs/results/lstm/self-practice-lip-1cm/model.npz \\
+        --against docs/results/lstm/self-practised-ours/episodes.jsonl.gz --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from committed import SEED, set_beside
+
+from cbmc.runner.evaluation.pours import SIMILAR, pour_specs
+from cbmc.runner.pour_trial import default_frame
+from cbmc.runner.practice import practice_specs, run_series
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out")
+    parser.add_argument("--weights", type=Path, required=True)
+    parser.add_argument("--prefix", default="m0", help="the pours' model name (default m0)")
+    parser.add_argument("--containers", default=",".join(("paper002-cup", *SIMILAR)))
+    parser.add_argument("--pours", type=int, default=15)
+    parser.add_argument("--seed", type=int, default=SEED)
+    parser.add_argument("--finish-share", type=float, default=0.9)
+    parser.add_argument("--practice", action="store_true", help="the practice contexts")
+    parser.add_argument("--reach-share", type=float, help="the guard's (default REACH_SHARE)")
+    parser.add_argument("--without", action="store_true", help="the same pours, no guard")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--against", help="a ledger to set every pour beside")
+    args = parser.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    options: tuple[tuple[str, object], ...] = (("finish_share", args.finish_share),)
+    if not args.without:
+        options = (("stream_guard", True), *options)
+    if args.reach_share is not None:
+        options += (("stream_reach_share", args.reach_share),)
+    containers, frame, weights = args.containers.split(","), str(default_frame()), str(args.weights)
+    if args.practice:
+        specs = [
+            s
+            for c in containers
+            for s in practice_specs(
+                c, args.pours, weights, out / "practice" / c, args.seed, 0, frame, options
+            )
+        ]
+    else:
+        specs = pour_specs(
+            args.prefix, "lstm", containers, args.pours, args.seed, weights, frame, options
+        )
+    run_series(specs, out / "episodes.jsonl", args.workers)
+    if args.against and not args.practice:
+        set_beside(out / "episodes.jsonl", out / "against.json", args.against)
+
+
+if __name__ == "__main__":
+    main()
