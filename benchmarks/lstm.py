@@ -6,7 +6,9 @@ scale, the step, the bounds it streams: ``cbmc.learners.tilt_stream``). Weights:
 tilt-and-pour trajectory (the skill's finish off, so that the network is asked at every
 update, as while it pours). ``skill_update``: the update as the LSTM runs in
 ``pour-stream.yaml``, the cup's height streamed too (``cbmc.learners.lip_height``);
-``skill_update_frame_height``: without it, the frame's height held; ``parts``: two pieces of
+``skill_update_frame_height``: without it, the frame's height held;
+``skill_update_stream_guard``: the first with the stream guard (``cbmc.learners.stream_guard``,
+``stream_guard=True``: theta_max found by its scan and bisection every update); ``parts``: two pieces of
 the first, the streamed bounds (``TiltStream.values``, the lip height included) and the lip
 height alone (``LipHeight.step``). Prints one JSON object (median and p99 [us]).
 
@@ -69,10 +71,10 @@ def main() -> None:
     step_times = _timed(step, inputs, args.steps)
 
     samples = []
-    for t, v in zip(tilts, volumes, strict=True):
+    for k, (t, v) in enumerate(zip(tilts, volumes, strict=True)):
         c, s = math.cos(t), math.sin(t)
         rotation = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-        samples.append({"cup_rotation": rotation, "scale_kg": 0.3 + v * 1e-3})
+        samples.append({"cup_rotation": rotation, "scale_kg": 0.3 + v * 1e-3, "time_s": k / 60})
     cup = {  # paper 002's cup, as cbmc.runner.drinks.learner_context tells it
         "cup_height_m": 0.108,
         "lip_radius_m": 0.05,
@@ -82,10 +84,18 @@ def main() -> None:
         "density_kg_m3": 1000.0,
         "outer_radius_m": 0.054,
         "shoulder_m": 0.108,
+        "inner_wall": ((0.0, 0.05), (0.104, 0.05)),
+        "glass_radius_m": 0.04,
     }
     updates = {}
-    for name, low in (("skill_update", True), ("skill_update_frame_height", False)):
-        skill = PouringLSTM(pour_low=low, finish_share=None)  # the network asked every update
+    variants = (
+        ("skill_update", True, False),
+        ("skill_update_frame_height", False, False),
+        ("skill_update_stream_guard", True, True),
+    )
+    for name, low, guard in variants:
+        # the network asked every update
+        skill = PouringLSTM(pour_low=low, finish_share=None, stream_guard=guard)
         skill.weights_ = weights
         skill.reset(cup)
         skill.begin_phase("drink-1", STREAMED)

@@ -3,7 +3,10 @@ tilt, where it left the lip and how fast, relative to the glass's axis) and wher
 rest (on the glass's rim, on the table, elsewhere), for pours of the committed campaign's
 contexts (``cbmc.runner.evaluation.pours``: the same names, fills and goals), with the lip
 ``--lip-short`` [m] short of the glass's centre (the skill's ``lip_short_m``; 0.025 is its
-default).
+default). ``--weights`` pours another model (its pours still named ``m0_...``, as the
+campaigns name the model they start from), ``--options`` the skill's keyword arguments as
+JSON (e.g. ``'{"stream_guard": true, "finish_share": 0.9}'``), ``--indices`` chosen
+contexts instead of the first ``--pours``.
 
 Ground truth (the particles), for evaluation only: the skill sees none of it.
 
@@ -73,10 +76,16 @@ def _site(rest: np.ndarray, glass: Any, rim_outer_m: float) -> str:
 
 
 def spill_sites(
-    container: str, index: int, lip_short_m: float, frame_path: str | None = None
+    container: str,
+    index: int,
+    lip_short_m: float,
+    frame_path: str | None = None,
+    weights: str | Path = M0,
+    options: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One pour of the campaign's context ``m0_<container>_<index>`` in the motion frame
-    ``frame_path`` (default: ``pour-stream.yaml``); its spilled particles."""
+    ``frame_path`` (default: ``pour-stream.yaml``) by ``weights`` with the skill's
+    ``options``; its spilled particles."""
     from cbmc.learners.lstm_skill import PouringLSTM
     from cbmc.motion_frame import load_motion_frame
     from cbmc.robots.containers import GLASS
@@ -84,7 +93,7 @@ def spill_sites(
     from cbmc.runner.pour_trial import default_frame, draw_pour_context, run_pour
 
     context = draw_pour_context(container, SEED, index, EVAL_STREAM)
-    skill = PouringLSTM.from_weights(M0, lip_short_m=lip_short_m)
+    skill = PouringLSTM.from_weights(weights, lip_short_m=lip_short_m, **(options or {}))
     frame = load_motion_frame(frame_path or default_frame()).bind({}, use_defaults=True)
     made: list[SpillWatch] = []
 
@@ -163,10 +172,20 @@ def main() -> None:
     parser.add_argument("--lip-short", default="0.025", help="comma-separated [m]")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--frame", help="the pours' motion frame (default: pour-stream.yaml)")
+    parser.add_argument("--weights", default=str(M0), help="the model (default: the M0)")
+    parser.add_argument("--options", default="{}", help="the skill's options, JSON")
+    parser.add_argument("--indices", help="comma-separated contexts (default: 0..pours-1)")
     args = parser.parse_args()
     containers = args.containers.split(",")
     lips = [float(x) for x in args.lip_short.split(",")]
-    tasks = [(c, i, lip, args.frame) for lip in lips for c in containers for i in range(args.pours)]
+    options = json.loads(args.options)
+    indices = [int(x) for x in args.indices.split(",")] if args.indices else list(range(args.pours))
+    tasks = [
+        (c, i, lip, args.frame, args.weights, options)
+        for lip in lips
+        for c in containers
+        for i in indices
+    ]
     with ProcessPoolExecutor(args.workers) as pool:
         pours = list(pool.map(spill_sites, *zip(*tasks, strict=True)))
     summary = {
@@ -176,7 +195,11 @@ def main() -> None:
     report = {
         "made_by": f"python docs/results/lstm/spill_sites.py {args.out} --containers "
         f"{args.containers} --pours {args.pours} --lip-short {args.lip_short} "
-        f"--workers {args.workers}" + (f" --frame {args.frame}" if args.frame else ""),
+        f"--workers {args.workers}"
+        + (f" --frame {args.frame}" if args.frame else "")
+        + (f" --weights {args.weights}" if args.weights != str(M0) else "")
+        + (f" --options '{args.options}'" if options else "")
+        + (f" --indices {args.indices}" if args.indices else ""),
         "summary_by_lip_short_m": summary,
         "pours": pours,
     }

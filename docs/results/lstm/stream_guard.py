@@ -34,7 +34,7 @@ def main() -> None:
     parser.add_argument("out")
     parser.add_argument("--weights", type=Path, required=True)
     parser.add_argument("--prefix", default="m0", help="the pours' model name (default m0)")
-    parser.add_argument("--containers", default=",".join(("paper002-cup", *SIMILAR)))
+    parser.add_argument("--containers", default=",".join(SIMILAR), help="Table I's by default")
     parser.add_argument("--pours", type=int, default=15)
     parser.add_argument("--seed", type=int, default=SEED)
     parser.add_argument("--finish-share", type=float, default=0.9)
