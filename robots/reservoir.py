@@ -27,8 +27,8 @@ glugs), and the outflow is held to the counter-current flooding limit of Wallis 
 (g D (rho_L - rho_G))), C = ``FLOODING_C``, the air's flux j_G equal to the liquid's j_L.
 Through the wine bottle's 19 mm neck that is 45.7 ml/s (750 ml in 16 s); a 10 cm cup's
 opening 2.9 l/s.
-A container turned over faster than it could flow out (its level below the whole lip:
-nothing of the liquid lies inside it below the lip) empties through its opening as an
+A container turned past 90 degrees faster than it could flow out (its level below the whole
+lip: nothing of the liquid lies inside it below the lip) empties through its opening as an
 orifice, Q = C_d pi r_lip^2 sqrt(2 g d), d the depth of the liquid hanging past the lip, under
 the same flooding limit. The volume in the container is whole
 particles (``in_cup``) less the outflow not yet emitted (``pending_m3``, under one particle,
@@ -181,10 +181,14 @@ class Reservoir:
                 flow = self._flood_m3_s
                 speeds = flow / (LIQUID_SHARE_FLOODED * self._opening_m2) * _EVEN
                 outwards = rotation[:, 2]  # along the axis, out of the mouth
-        elif self.volume_m3 > self.surface.volume_below_lip_m3(theta):
+        elif theta > 0.5 * math.pi and self.volume_m3 > self.surface.volume_below_lip_m3(theta):
             # the level below the whole lip (turned over faster than it could flow out):
             # the container holds nothing below its lip, the rest hangs in its mouth and
-            # falls out through the opening (an orifice of the lip's area)
+            # falls out through the opening (an orifice of the lip's area). Only past 90
+            # degrees: short of it the cylinder over the lip holds any excess as a head, so
+            # a head at or under zero with the volume over what the cup holds below its lip
+            # is the two tables' interpolation at the onset (a hair either way), where
+            # nothing flows (it shot the particle up the axis at 0.47 m/s)
             depth = max(-self.state.head_m, 2.0 * self._particle_r)
             speed = math.sqrt(2.0 * self._g * depth)
             flow = self._orifice * self._opening_m2 * speed

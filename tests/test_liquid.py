@@ -222,3 +222,27 @@ def test_the_plant_pours_where_the_level_surface_reaches_the_lip(fill):
         (counts.total - counts.in_cup) * LIQUIDS["batter"].particle_ml
     )
     assert run.out_ml[-1] > 10.0
+
+
+def test_a_cup_tilted_slowly_through_its_onset_pours_only_over_its_crest():
+    """Paper 002's cup, 77 % full, tilted at 2 deg/s through its onset (25.6 deg) and held
+    there: the level hovers at the lip as the outflow takes what the tilt lifts over it, and
+    every particle leaves over the crest, in the lip's plane. (Until the fix, a step whose
+    head read a hair under zero while the volume read a hair over what the cup holds below
+    its lip, two tables interpolated apart, took the branch of a container turned over
+    faster than it can flow out and shot the particle up the cup's axis at 0.47 m/s: onto
+    the table, the remaining spill of the stream guard's cups.)"""
+    surface = LevelSurface.of(PAPER_CUP)
+    volume = 0.77 * PAPER_CUP.capacity_m3
+    onset = math.radians(surface.onset_deg(volume))
+    reservoir = _tilted(PAPER_CUP, volume)
+    out, axes = [], []
+    for k in range(4000):  # 2 s tilting from 1 degree under the onset, then 2 s held
+        theta = onset - math.radians(1.0) + math.radians(2.0) * min(k, 2000) * 0.001
+        rotation = _rotation(theta)
+        emitted = reservoir.step(rotation, np.zeros(3), np.zeros(6), 0.001, lambda p, v: True)
+        out += [e.velocity for e in emitted]
+        axes += [rotation[:, 2]] * len(emitted)
+    assert len(out) >= 5
+    along = np.einsum("ij,ij->i", np.array(out), np.array(axes))
+    assert np.all(np.abs(along) < 1e-9)
