@@ -754,6 +754,35 @@ def test_calibration_weighs_new_practices_and_the_calibrated_file_pours_asking_l
     assert PouringLSTM.from_weights(base).goal_offset_ml == 0.0
 
 
+def test_calibration_over_several_containers_weighs_one_offset_over_all(tmp_path, monkeypatch):
+    from cbmc.runner import practice
+
+    base = tmp_path / "m.npz"
+    save_weights(random_weights(seed=8), base)
+    ran = []
+
+    def fake_series(specs, ledger, *args):
+        ran.extend(specs)
+        over = {"tumbler": -4.0, "mug": -2.0}
+        return [
+            {
+                "name": s.name,
+                "scale_ml": s.context.v_desired_ml + over[s.context.container],
+                "v_desired_ml": s.context.v_desired_ml,
+                "ended_by": "converged",
+            }
+            for s in specs
+        ]
+
+    monkeypatch.setattr(practice, "run_series", fake_series)
+    result = practice.calibrate(base, ["tumbler", "mug"], 8, 2, tmp_path / "cal")
+    assert [s.name for s in ran] == [
+        f"practice_{c}_{i:04d}" for c in ("tumbler", "mug") for i in (8, 9)
+    ]
+    assert result["goal_offset_ml"] == -3.0 and result["pours"] == 4
+    assert PouringLSTM.from_weights(result["model"]).goal_offset_ml == -3.0
+
+
 @pytest.mark.parametrize(
     ("mode", "given", "drawn"), [("batch", [], 36), ("gradual", ["--pours", "4"], 8)]
 )

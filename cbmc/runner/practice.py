@@ -289,7 +289,7 @@ def reported_offset_ml(lines: Sequence[dict[str, Any]]) -> float | None:
 
 def calibrate(
     model: str | Path,
-    container: str,
+    container: str | Sequence[str],
     first: int,
     pours: int,
     out: Path,
@@ -302,7 +302,8 @@ def calibrate(
     grasp: str = DEFAULT_GRASP,
 ) -> dict[str, Any]:
     """Ours, beyond paper 000: ``model`` practises practice contexts ``first`` .. ``first +
-    pours - 1`` (not recorded; ledger ``out/calibration.jsonl``; held from ``grasp``), and
+    pours - 1`` of ``container`` (or of each of several: one offset over them all; not
+    recorded; ledger ``out/calibration.jsonl``; held from ``grasp``), and
     ``out/model-calibrated.npz`` is the same network with the robot's measure of its
     over-pour, ``goal_offset_ml``, in its provenance (``calibration``, with the skill's
     ``options`` it was weighed with), which ``PouringLSTM.from_weights`` asks each goal less
@@ -310,8 +311,12 @@ def calibrate(
     from cbmc.learners.lstm import load_weights, save_weights
 
     out = Path(out)
-    specs = practice_specs(container, pours, str(model), out, seed, first, frame, options, grasp)
-    specs = [replace(s, record=None) for s in specs]
+    containers = [container] if isinstance(container, str) else list(container)
+    specs = [
+        replace(s, record=None)
+        for c in containers
+        for s in practice_specs(c, pours, str(model), out, seed, first, frame, options, grasp)
+    ]
     lines = run_series(specs, out / "calibration.jsonl", workers, progress, executor)
     if not lines:
         raise CbmcError(f"no calibration pour ran: see {out / 'calibration.errors.jsonl'}")
