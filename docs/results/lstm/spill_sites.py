@@ -20,6 +20,7 @@ import argparse
 import json
 import math
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -82,6 +83,7 @@ def spill_sites(
     frame_path: str | None = None,
     weights: str | Path = M0,
     options: dict[str, Any] | None = None,
+    grasp: str = "behind",
 ) -> dict[str, Any]:
     """One pour of the campaign's context ``m0_<container>_<index>`` in the motion frame
     ``frame_path`` (default: ``pour-stream.yaml``) by ``weights`` with the skill's
@@ -92,7 +94,7 @@ def spill_sites(
     from cbmc.runner.evaluation.pours import EVAL_STREAM
     from cbmc.runner.pour_trial import default_frame, draw_pour_context, run_pour
 
-    context = draw_pour_context(container, SEED, index, EVAL_STREAM)
+    context = replace(draw_pour_context(container, SEED, index, EVAL_STREAM), grasp=grasp)
     skill = PouringLSTM.from_weights(weights, lip_short_m=lip_short_m, **(options or {}))
     frame = load_motion_frame(frame_path or default_frame()).bind({}, use_defaults=True)
     made: list[SpillWatch] = []
@@ -175,13 +177,14 @@ def main() -> None:
     parser.add_argument("--weights", default=str(M0), help="the model (default: the M0)")
     parser.add_argument("--options", default="{}", help="the skill's options, JSON")
     parser.add_argument("--indices", help="comma-separated contexts (default: 0..pours-1)")
+    parser.add_argument("--grasp", default="behind", help="where the hand holds it from")
     args = parser.parse_args()
     containers = args.containers.split(",")
     lips = [float(x) for x in args.lip_short.split(",")]
     options = json.loads(args.options)
     indices = [int(x) for x in args.indices.split(",")] if args.indices else list(range(args.pours))
     tasks = [
-        (c, i, lip, args.frame, args.weights, options)
+        (c, i, lip, args.frame, args.weights, options, args.grasp)
         for lip in lips
         for c in containers
         for i in indices
@@ -199,7 +202,8 @@ def main() -> None:
         + (f" --frame {args.frame}" if args.frame else "")
         + (f" --weights {args.weights}" if args.weights != str(M0) else "")
         + (f" --options '{args.options}'" if options else "")
-        + (f" --indices {args.indices}" if args.indices else ""),
+        + (f" --indices {args.indices}" if args.indices else "")
+        + (f" --grasp {args.grasp}" if args.grasp != "behind" else ""),
         "summary_by_lip_short_m": summary,
         "pours": pours,
     }
