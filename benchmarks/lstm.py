@@ -7,10 +7,11 @@ tilt-and-pour trajectory (the skill's finish off, so that the network is asked a
 update, as while it pours). ``skill_update``: the update as the LSTM runs in
 ``pour-stream.yaml``, the cup's height streamed too (``cbmc.learners.lip_height``);
 ``skill_update_frame_height``: without it, the frame's height held;
-``skill_update_stream_guard``: the first with the stream guard (``cbmc.learners.stream_guard``,
-``stream_guard=True``: theta_max found by its scan and bisection every update); ``parts``: two pieces of
-the first, the streamed bounds (``TiltStream.values``, the lip height included) and the lip
-height alone (``LipHeight.step``). Prints one JSON object (median and p99 [us]).
+``skill_update_stream_guard``: the first with the stream guard
+(``cbmc.learners.stream_guard``, ``stream_guard=True``: theta_max found by its scan and
+bisection every update); ``parts``: two pieces of the first, the streamed bounds
+(``TiltStream.values``, the lip height included) and the lip height alone
+(``LipHeight.step``). Prints one JSON object (median and p99 [us]).
 
     python benchmarks/lstm.py [--steps 20000] [--weights FILE]
 """
