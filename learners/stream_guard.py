@@ -81,6 +81,7 @@ class StreamGuard:
             raise ValueError("the stream guard needs 0 < reach_share <= 1 and gain_1_s > 0")
         self.reach_share, self.gain_1_s = reach_share, gain_1_s
         self.limited_s = 0.0  # how long its bound was below the rule's command this pour [s]
+        self._last_s: float | None = None
         self._last_limit_rad = 0.0
 
     def begin(
