@@ -31,8 +31,10 @@ def pour_again(
     calibrate_pours: int = 0,
     model: Path = M0,
     grasp: str = DEFAULT_GRASP,
+    name: str | None = None,
 ) -> None:
-    """M0 (or ``model``, its pours named after the file: ``model-2_wine-bottle_000``) pours
+    """M0 (or ``model``, its pours named after the file, ``model-2_wine-bottle_000``, or
+    ``name``: ``m0`` for a model that stands in for the campaign's M0) pours
     the campaign's contexts in ``containers`` (ledger ``out/episodes.jsonl``, resumed), with
     the skill's ``options``. With ``gip`` practices: batch GiP per container as
     the campaign's (``gip_batch``, under ``out/gip/<container>/``; ``learning_rate``: the
@@ -47,7 +49,7 @@ def pour_again(
         specs = pour_specs(prefix, "lstm", chosen, pours, SEED, str(weights), frame, options, grasp)
         run_series(specs, ledger, workers)
 
-    pour("m0" if model == M0 else model.stem, model, containers)
+    pour(name or ("m0" if model == M0 else model.stem), model, containers)
     rate = {} if learning_rate is None else {"learning_rate": learning_rate}
     for c in containers if gip else ():
         folder = out / "gip" / c

@@ -3,7 +3,7 @@ on a campaign's contexts, each pour beside the same pour without it.
 
 ``episodes.jsonl``: the model (``--weights``; its pours named ``--prefix``, as the
 campaign named them) pours the campaign's contexts (``cbmc.runner.evaluation.pours``'s
-``pour_specs``: the same names, fills and goals for ``--pours`` and ``--seed``) in
+``pour_specs`` through ``committed.pour_again``: the same names, fills and goals) in
 ``--containers`` with ``stream_guard`` and ``--finish-share`` (``--without``: the same
 pours without the guard), held from ``--grasp``; each line also says how long
 the guard held the tilt under the network's (``stream_limited_s``). Resumes from the
@@ -28,11 +28,11 @@ import argparse
 import json
 from pathlib import Path
 
-from committed import SEED, set_beside
+from committed import SEED, pour_again, set_beside
 
 from cbmc.robots.containers import CONTAINERS
 from cbmc.robots.scene import DEFAULT_GRASP, GRASPS
-from cbmc.runner.evaluation.pours import SIMILAR, pour_specs
+from cbmc.runner.evaluation.pours import SIMILAR
 from cbmc.runner.pour_trial import default_frame
 from cbmc.runner.practice import calibrate, practice_specs, run_series
 
@@ -44,7 +44,6 @@ def main() -> None:
     parser.add_argument("--prefix", default="m0", help="the pours' model name (default m0)")
     parser.add_argument("--containers", default=",".join(SIMILAR), help="Table I's by default")
     parser.add_argument("--pours", type=int, default=15)
-    parser.add_argument("--seed", type=int, default=SEED)
     parser.add_argument("--finish-share", type=float, default=0.9)
     parser.add_argument("--practice", action="store_true", help="the practice contexts")
     parser.add_argument("--reach-share", type=float, help="the guard's (default REACH_SHARE)")
@@ -67,7 +66,7 @@ def main() -> None:
         training = [c.name for c in CONTAINERS.values() if c.group == "training"]
         done = calibrate(
             weights, training, args.calibrate_first, args.calibrate, out / "calibration",
-            args.seed, args.workers, frame=frame, options=options, grasp=args.grasp,
+            SEED, args.workers, frame=frame, options=options, grasp=args.grasp,
         )  # fmt: skip
         text = json.dumps({"containers": training, **done}, indent=1) + "\n"
         (out / "calibration" / "calibration.json").write_text(text, encoding="utf-8")
@@ -81,26 +80,19 @@ def main() -> None:
                 args.pours,
                 weights,
                 out / "practice" / c,
-                args.seed,
+                SEED,
                 0,
                 frame,
                 options,
                 args.grasp,
             )
         ]
-    else:
-        specs = pour_specs(
-            args.prefix,
-            "lstm",
-            containers,
-            args.pours,
-            args.seed,
-            weights,
-            frame,
-            options,
-            args.grasp,
-        )
-    run_series(specs, out / "episodes.jsonl", args.workers)
+        run_series(specs, out / "episodes.jsonl", args.workers)
+    else:  # the campaign's contexts, as every script beside it pours them
+        pour_again(
+            out, containers, frame, options, args.pours, workers=args.workers,
+            model=Path(weights), grasp=args.grasp, name=args.prefix,
+        )  # fmt: skip
     if args.against and not args.practice:
         set_beside(out / "episodes.jsonl", out / "against.json", args.against)
 
