@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 from committed import M0, SEED
 
+from cbmc.robots.scene import DEFAULT_GRASP, GRASPS
+
 RIM_BAND_M = 0.015  # a particle at rest this close to the glass's top height, over its wall
 TABLE_M = 0.03  # ... at rest below this height: on the table
 
@@ -83,7 +85,7 @@ def spill_sites(
     frame_path: str | None = None,
     weights: str | Path = M0,
     options: dict[str, Any] | None = None,
-    grasp: str = "behind",
+    grasp: str = DEFAULT_GRASP,
 ) -> dict[str, Any]:
     """One pour of the campaign's context ``m0_<container>_<index>`` in the motion frame
     ``frame_path`` (default: ``pour-stream.yaml``) by ``weights`` with the skill's
@@ -177,7 +179,7 @@ def main() -> None:
     parser.add_argument("--weights", default=str(M0), help="the model (default: the M0)")
     parser.add_argument("--options", default="{}", help="the skill's options, JSON")
     parser.add_argument("--indices", help="comma-separated contexts (default: 0..pours-1)")
-    parser.add_argument("--grasp", default="behind", help="where the hand holds it from")
+    parser.add_argument("--grasp", choices=sorted(GRASPS), default=DEFAULT_GRASP)
     args = parser.parse_args()
     containers = args.containers.split(",")
     lips = [float(x) for x in args.lip_short.split(",")]
@@ -203,7 +205,7 @@ def main() -> None:
         + (f" --weights {args.weights}" if args.weights != str(M0) else "")
         + (f" --options '{args.options}'" if options else "")
         + (f" --indices {args.indices}" if args.indices else "")
-        + (f" --grasp {args.grasp}" if args.grasp != "behind" else ""),
+        + (f" --grasp {args.grasp}" if args.grasp != DEFAULT_GRASP else ""),
         "summary_by_lip_short_m": summary,
         "pours": pours,
     }
